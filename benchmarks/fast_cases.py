@@ -25,11 +25,11 @@ from flexlab.control.state_feedback import StateFeedback
 from flexlab.design.batch_lqr import batch_lqr, hamiltonian_lqr
 from flexlab.design.lqr import lqr
 from flexlab.labs import rotary_flexible_link as lab
-from flexlab.labs.common import TrackingSetup
 from flexlab.rigs.loop import run_experiment
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.sim import kernels
 from flexlab.sim.engine import MetricWindows, tracking_engine
+from flexlab.tracking import TrackingSetup
 
 N_BATCH = 1000
 CUTOFFS = lab.DEFAULT_DERIVATIVE_CUTOFFS_RAD_S

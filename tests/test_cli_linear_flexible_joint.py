@@ -35,7 +35,7 @@ def test_two_peaks_agrees_with_the_closed_form(capsys):
 def test_two_peaks_takes_the_mass_from_the_lab(capsys):
     code, out, _ = run_cli(capsys, "identify", "two-peaks", "--p1", "2", "--p2", "1",
                            "--period", "0.5", "--lab", LAB)
-    assert code == 0 and "mass: 0.915 kg (Mc2 of linear-flexible-joint" in out
+    assert code == 0 and "mass: 0.915 kg (Mc2 of the load cart" in out
     assert "stiffness:" in out and "N/m" in out
 
 

@@ -8,12 +8,13 @@ import pytest
 
 from flexlab.analysis.specs import Spec
 from flexlab.cli import main
+from flexlab.control.state_feedback import StateFeedback
 from flexlab.design.lqr import lqr
 from flexlab.design.tune import confirm_on_rig, sweep, tune
 from flexlab.errors import DesignError
 from flexlab.labs import rotary_flexible_link as lab
-from flexlab.labs.common import TrackingSetup, run_tracking
 from flexlab.rigs.model_rig import LinearModelRig
+from flexlab.tracking import TrackingSetup, run_tracking
 
 
 @pytest.fixture(scope="module")
@@ -23,9 +24,12 @@ def problem():
 
 def _reference(problem, K, params=None):
     model = problem.model_factory(params if params is not None else problem.params)
-    return run_tracking("check", LinearModelRig(model, lab=problem.lab), K, problem.setup,
-                        positions=problem.positions, zero_at_start=problem.zero_at_start,
-                        derivative_cutoff_rad_s=problem.derivative_cutoff_rad_s)
+    controller = StateFeedback(K, positions=problem.positions,
+                               setpoint=problem.setup.setpoint_samples(1e-3), sample_time_s=1e-3,
+                               zero_at_start=problem.zero_at_start,
+                               derivative_cutoff_rad_s=problem.derivative_cutoff_rad_s)
+    return run_tracking("check", LinearModelRig(model, lab=problem.lab), controller,
+                        problem.setup)
 
 
 @pytest.mark.parametrize("criterion", ["least-voltage", "robust"])
@@ -84,10 +88,10 @@ def test_sweep_tabulates_gains_and_metrics_against_the_reference(problem):
     ref = lqr(problem.model_factory(problem.params), Q=np.diag(q), R=1.0).gain
     np.testing.assert_allclose(rows[2]["K"], ref, rtol=1e-9)
     stage = _reference(problem, ref)
-    assert rows[2]["max_abs_link_deflection_deg"] == pytest.approx(
-        stage.specs["link_deflection"].value, abs=1e-9)
+    assert rows[2]["max_abs_deflection_deg"] == pytest.approx(
+        stage.specs["deflection"].value, abs=1e-9)
     # more weight on alpha: less deflection
-    d = [r["max_abs_link_deflection_deg"] for r in rows]
+    d = [r["max_abs_deflection_deg"] for r in rows]
     assert d[0] > d[1] > d[2]
     assert len(sweep(problem, "r")) == 13
 
@@ -123,7 +127,7 @@ def test_cli_tune_confirms_on_the_twin(capsys, problem):
     assert out["passed"] and out["criterion"] == "robust"
     assert out["candidates_evaluated"] == 1537
     assert out["rig"]["seed"] == 0 and out["rig"]["all_specs_pass"]
-    assert set(out["rig"]["specs"]) == {"settling_time", "overshoot", "link_deflection",
+    assert set(out["rig"]["specs"]) == {"settling_time", "overshoot", "deflection",
                                         "voltage"}
     res = tune(problem)
     assert out["K"] == pytest.approx(res.K.tolist(), rel=1e-12)

@@ -30,7 +30,7 @@ def test_results_have_the_rotary_structure_in_metres(lab_run):
     for stage in STAGES:
         s = r[stage]
         for key in ("settling_time_s", "overshoot_percent", "steady_state_error_mm",
-                    "max_abs_voltage_V", "max_abs_spring_deflection_mm"):
+                    "max_abs_voltage_V", "max_abs_deflection_mm"):
             assert key in s
         assert set(s["specs"]) == set(SPECS) and len(s["steps"]) == 4
     assert r["model"]["system_type"] == 1 and r["model"]["stability"] == "marginally stable"

@@ -9,7 +9,7 @@ from scipy.io import loadmat
 
 from flexlab.cli import main
 
-SPECS = ("settling_time", "overshoot", "link_deflection", "voltage")
+SPECS = ("settling_time", "overshoot", "deflection", "voltage")
 STAGES = ("simulation", "full_state", "partial_state")
 
 
@@ -50,8 +50,8 @@ def test_every_spec_passes_in_simulation_and_on_the_rig(lab_run):
         assert s["all_specs_pass"], (stage, s["specs"])
         assert len(s["steps"]) == 4
     # without the arm feedback the arm swings more
-    assert (r["partial_state"]["max_abs_link_deflection_deg"]
-            > r["full_state"]["max_abs_link_deflection_deg"])
+    assert (r["partial_state"]["max_abs_deflection_deg"]
+            > r["full_state"]["max_abs_deflection_deg"])
 
 
 def test_observer_compared_with_the_filtered_derivative(lab_run):

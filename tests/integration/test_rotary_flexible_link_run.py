@@ -9,7 +9,7 @@ from scipy.io import loadmat
 
 from flexlab.cli import main
 
-SPECS = ("settling_time", "overshoot", "link_deflection", "voltage")
+SPECS = ("settling_time", "overshoot", "deflection", "voltage")
 STAGES = ("simulation", "full_state", "partial_state")
 
 
@@ -38,7 +38,7 @@ def test_results_json_has_the_promised_fields(lab_run):
     assert len(r["design"]["closed_loop_poles"]) == 4
     for stage in STAGES:
         s = r[stage]
-        for key in ("settling_time_s", "overshoot_percent", "max_abs_link_deflection_deg",
+        for key in ("settling_time_s", "overshoot_percent", "max_abs_deflection_deg",
                     "max_abs_voltage_V", "steady_state_error_deg"):
             assert key in s
         assert set(s["specs"]) == set(SPECS)
@@ -62,14 +62,14 @@ def test_default_design_meets_every_spec_in_simulation_and_on_the_rig(lab_run):
         assert all(r[stage]["specs"][k]["pass"] for k in SPECS), (stage, r[stage]["specs"])
     assert r["full_state"]["specs"]["settling_time"]["limit"] == 0.5
     assert r["full_state"]["specs"]["overshoot"]["limit"] == 7.5
-    assert r["full_state"]["specs"]["link_deflection"]["limit"] == 10.0
+    assert r["full_state"]["specs"]["deflection"]["limit"] == 10.0
     assert r["full_state"]["specs"]["voltage"]["limit"] == 10.0
 
 
 def test_partial_state_feedback_deflects_the_link_more(lab_run):
     _, r = lab_run
-    full = r["full_state"]["max_abs_link_deflection_deg"]
-    part = r["partial_state"]["max_abs_link_deflection_deg"]
+    full = r["full_state"]["max_abs_deflection_deg"]
+    part = r["partial_state"]["max_abs_deflection_deg"]
     assert part > 1.25 * full
     assert r["partial_state"]["controller"]["K"][1] == 0.0
     assert r["partial_state"]["controller"]["K"][3] == 0.0
@@ -126,12 +126,16 @@ def test_rerun_replaces_an_earlier_result_whole(lab_run, capsys):
 
 
 def test_interrupted_run_writes_nothing(tmp_path, monkeypatch, capsys):
+    import dataclasses
+
     import flexlab.labs.rotary_flexible_link as lab
+    from flexlab.labs.registry import LabInfo
 
     def interrupted(**kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(lab, "run_lab", interrupted)
+    monkeypatch.setattr(LabInfo, "load",
+                        lambda self: dataclasses.replace(lab.LAB, procedure=interrupted))
     out = tmp_path / "out"
     assert main(["run", "rotary-flexible-link", "--out", str(out)]) == 130
     assert "interrupted; motor set to 0 V; no results written" in capsys.readouterr().err
@@ -150,7 +154,7 @@ def test_failure_while_writing_leaves_no_partial_folder(tmp_path, monkeypatch):
 
     result = run_lab(config=LabConfig(seed=2))
     with pytest.raises(RuntimeError, match="disk full"):
-        write_lab_outputs(result, tmp_path / "out", lab_title="x")
+        write_lab_outputs(result, tmp_path / "out")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -12,7 +12,7 @@ from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
 
 
 def test_roots_frequencies_and_nodes_from_the_catalog():
-    th = lv.beam_theory(n_modes=3)
+    th = lv.beam_theory(n_modes=3).to_dict()
     assert np.round(th["beta_L"], 4).tolist() == [1.8751, 4.6941, 7.8548]
     b = FLEXGAGE_BEAM
     scale = np.sqrt(b.E * b.I / (b.ml / b.Ll * b.Ll**4))

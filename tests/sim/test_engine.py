@@ -7,13 +7,13 @@ import control
 from flexlab.design.lqr import lqr
 from flexlab.errors import DesignError
 from flexlab.labs import rotary_flexible_link as lab
-from flexlab.labs.common import TrackingSetup, run_tracking
 from flexlab.linear import LinearModel
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.signals import SquareWave
 from flexlab.sim import kernels
 from flexlab.sim.engine import ClosedLoopEngine, MetricWindows, tracking_engine
+from flexlab.tracking import TrackingSetup, run_tracking
 
 KERNELS = [False] + ([True] if kernels.HAVE_NUMBA else [])
 POS = ("theta", "alpha")
@@ -34,9 +34,10 @@ def _engine(model, setup, config):
 
 
 def _reference(model, gain, setup, config, partial=False):
-    return run_tracking("s", LinearModelRig(model, lab=lab.LAB_ID), gain, setup, positions=POS,
-                        partial=partial, zero_at_start=("alpha",),
-                        derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
+    controller = lab.feedback(gain, setup, sample_time_s=1e-3,
+                              derivative_cutoff_rad_s=config.derivative_cutoff_rad_s,
+                              partial=partial)
+    return run_tracking("s", LinearModelRig(model, lab=lab.LAB.id), controller, setup)
 
 
 def _compare(res, stage):

@@ -28,6 +28,10 @@ from typing import Any
 import numpy as np
 
 from flexlab.errors import DesignError
+from flexlab.linear import LinearModel
+from flexlab.params.core import ParameterSet
+from flexlab.rigs.base import Rig
+from flexlab.tracking import TrackingSetup
 
 CRITERIA = ("least-voltage", "robust")
 
@@ -45,7 +49,8 @@ class TuningProblem:
     model_factory : callable
         ``model_factory(params) -> LinearModel``.
     setup : TrackingSetup
-        The lab's tracking experiment: setpoint, duration, band, specs, limits.
+        The lab's tracking experiment (:class:`flexlab.tracking.TrackingSetup`):
+        setpoint, duration, band, specs, limits, which signals are measured.
     positions, zero_at_start : tuple of str
         Measured positions (state order) and those zeroed on their first reading.
     derivative_cutoff_rad_s : float or tuple
@@ -70,9 +75,9 @@ class TuningProblem:
     """
 
     lab: str
-    params: Any
-    model_factory: Callable[[Any], Any]
-    setup: Any
+    params: ParameterSet
+    model_factory: Callable[[Mapping[str, float]], LinearModel]
+    setup: TrackingSetup
     positions: tuple[str, ...]
     zero_at_start: tuple[str, ...]
     derivative_cutoff_rad_s: Any
@@ -82,7 +87,7 @@ class TuningProblem:
     base_q: tuple[float, ...]
     r: float = 1.0
     robust_family: tuple[tuple[str, Mapping[str, float]], ...] = ()
-    rig_factory: Callable[[int], Any] | None = None
+    rig_factory: Callable[[int], Rig] | None = None
     default_criterion: str = "robust"
 
     def plants(self, family: bool, *, nominal: bool = True) -> tuple[list[Any], list[str]]:
@@ -158,7 +163,8 @@ def evaluate(problem: TuningProblem, q, *, family: bool = False, nominal: bool =
         zero_at_start=problem.zero_at_start)
     res = engine.run(np.where(design.ok[:, None], K, 0.0), setpoint=sp, windows=windows,
                      use_numba=use_numba)
-    values = {k: np.where(design.ok[None, :], v, np.inf) for k, v in res.spec_values().items()}
+    values = {k: np.where(design.ok[None, :], v, np.inf) for k, v in
+              res.spec_values(problem.setup).items()}
     return {"K": K, "ok": design.ok, "values": values, "labels": labels, "kernel": res.kernel,
             "runs": int(np.prod(res.shape))}
 
@@ -320,15 +326,18 @@ def _rule(criterion, margin, problem, passed, n_pass, n_total, rounds) -> str:
 def confirm_on_rig(problem: TuningProblem, result: TuningResult, *, seed: int = 0,
                    partial: bool = False) -> dict[str, Any]:
     """Run the chosen gain on the lab's rig (the twin, seeded) and check the specs."""
-    from flexlab.labs.common import run_tracking
+    from flexlab.control.state_feedback import StateFeedback
+    from flexlab.tracking import run_tracking
 
     if problem.rig_factory is None:
         raise DesignError(f"lab {problem.lab} gives no rig to confirm the design on")
     rig = problem.rig_factory(seed)
-    stage = run_tracking("tuned_full_state", rig, result.K, problem.setup,
-                         positions=problem.positions, partial=partial,
-                         zero_at_start=problem.zero_at_start,
-                         derivative_cutoff_rad_s=problem.derivative_cutoff_rad_s)
+    dt = rig.sample_time_s
+    controller = StateFeedback(result.K, positions=problem.positions,
+                               setpoint=problem.setup.setpoint_samples(dt), sample_time_s=dt,
+                               derivative_cutoff_rad_s=problem.derivative_cutoff_rad_s,
+                               partial=partial, zero_at_start=problem.zero_at_start)
+    stage = run_tracking("tuned_full_state", rig, controller, problem.setup)
     d = stage.to_dict()
     return {"seed": seed, "kind": rig.provenance().get("kind"), "all_specs_pass":
             d["all_specs_pass"], "specs": d["specs"], "stop_reason": d["stop_reason"]}

@@ -1,8 +1,8 @@
 """A CSV log of the weights tried during an LQR tuning session (``design lqr --log FILE``).
 
-Each call appends one row: the time, the lab, the weights, the gain and, for a lab whose
-module defines the simulation hook ``simulate_design(params, gain) -> dict``, the metrics of
-the lab's tracking experiment simulated with that gain (lab 004 sec. 7.3 keeps such a log of
+Each call appends one row: the time, the lab, the weights, the gain and, for a lab with the
+simulation hook ``Lab.simulate_design(params, gain) -> dict``, the metrics of the lab's
+tracking experiment simulated with that gain (lab 004 sec. 7.3 keeps such a log of
 its tuning dialog).  The header is written once, when the file is created; a row is written
 with a single ``write`` on a file opened for appending, so concurrent sessions never
 interleave half rows.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -80,11 +80,14 @@ def append_tuning_log(path: str | os.PathLike, row: Mapping[str, str]) -> Path:
     return path
 
 
-def log_design(path: str | os.PathLike, *, lab_id: str, lab_module: Any, params, q, r,
-               gain) -> dict[str, str]:
-    """Simulate (if the lab can) and append a row for one tried design; returns the row."""
-    hook = getattr(lab_module, "simulate_design", None)
-    metrics = hook(params, gain) if callable(hook) else {}
+def log_design(path: str | os.PathLike, *, lab_id: str, params, q, r, gain,
+               simulate: Callable[..., Mapping[str, Any]] | None = None) -> dict[str, str]:
+    """Append a row for one tried design; returns the row.
+
+    ``simulate(params, gain) -> metrics`` (a lab's ``simulate_design``, when it has one)
+    fills the metric columns.
+    """
+    metrics = simulate(params, gain) if simulate is not None else {}
     row = tuning_row(lab=lab_id, q=q, r=r, gain=gain, metrics=metrics)
     append_tuning_log(path, row)
     return row

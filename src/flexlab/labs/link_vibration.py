@@ -24,17 +24,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from flexlab.analysis.fit import fit_percent
 from flexlab.analysis.frequency import analyze_state_feedback
 from flexlab.control.state_feedback import OpenLoop, StateFeedback, partial_state_gain
 from flexlab.errors import DataError, ParameterError
 from flexlab.identify.repeated import RepeatedFreeOscillation, identify_repeated
 from flexlab.identify.spectrum import SpectralPeak, Spectrum, amplitude_spectrum
+from flexlab.labs.link_vibration_results import (
+    PEAK_SMOOTHING_HZ,
+    BeamTheory,
+    ChirpResult,
+    ModeShape,
+    ModesResult,
+    RepeatedResult,
+    SimulationComparison,
+    VibrationResult,
+)
 from flexlab.params.catalog import FLEXGAGE_BEAM
 from flexlab.plants import beam
 from flexlab.rigs.loop import SafetyLimits, run_experiment
@@ -42,10 +50,9 @@ from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import Chirp, sample_times
 
-__all__ = ["CHIRP", "FREE_OSCILLATION_LOCATIONS", "ModeShape", "VibrationResult",
-           "beam_theory", "chirp_experiment", "dominant_peaks", "lab_mode_shape",
-           "mode_shape_experiment", "repeated_free_oscillation", "run_vibration",
-           "twin_modes"]
+__all__ = ["CHIRP", "FREE_OSCILLATION_LOCATIONS", "beam_theory", "chirp_experiment",
+           "dominant_peaks", "lab_mode_shape", "mode_shape_experiment", "normalized_shape",
+           "repeated_free_oscillation", "run_vibration", "twin_modes"]
 
 #: The chirp voltage.  Start 0.1 Hz and a rise of 0.4 Hz/s as in the lab's chirp block
 #: (0.2 Hz at 0.25 s), for 60 s: up to 24.1 Hz, above the second mode (16-20 Hz on the
@@ -60,8 +67,6 @@ FREE_OSCILLATION_LOCATIONS = ("tip", "middle", "base")
 #: the gauge reads mode 2 about six times amplified and 3 V brings some units' reading to
 #: 16-17 deg, too close to the 25 deg limit for a softer unit.
 MODE_SINE_AMPLITUDES_V = (1.0, 2.0)
-#: Width (Hz) of the moving average the chirp peaks are located on.
-PEAK_SMOOTHING_HZ = 1.0
 
 
 # --- beam theory -----------------------------------------------------------------------------
@@ -79,8 +84,8 @@ def lab_mode_shape(x, beta_l: float, length: float) -> np.ndarray:
     return (np.cosh(z) - np.cos(z)) + r * (np.sin(z) - np.sinh(z))
 
 
-def beam_theory(values: Mapping[str, float] | None = None, *, n_modes: int = 3) -> dict[str, Any]:
-    """Euler-Bernoulli clamped-free modes of the link from E, I (or width, thickness), ml, Ll.
+def beam_theory(values: Mapping[str, float] | None = None, *, n_modes: int = 3) -> BeamTheory:
+    """Euler-Bernoulli clamped-free modes of the link from E, I, ml, Ll.
 
     Parameters
     ----------
@@ -88,14 +93,16 @@ def beam_theory(values: Mapping[str, float] | None = None, *, n_modes: int = 3) 
         ``E`` (Pa), ``I`` (m^4), ``ml`` (kg), ``Ll`` (m); default the catalog's
         :data:`~flexlab.params.catalog.FLEXGAGE_BEAM`.
     n_modes : int
-        Number of modes.
+        Number of modes (1 to 20).
 
     Returns
     -------
-    dict
-        ``beta_L``, ``natural_frequencies_rad_s``, ``natural_frequencies_Hz``,
-        ``node_positions`` (per mode, as fractions of L), ``flexural_rigidity_Nm2``,
-        ``mass_per_length_kg_m`` and the inputs.
+    BeamTheory
+
+    Examples
+    --------
+    >>> [round(b, 4) for b in beam_theory(n_modes=2).beta_L]
+    [1.8751, 4.6941]
     """
     v = dict(FLEXGAGE_BEAM.as_dict() if values is None else values)
     if isinstance(n_modes, bool) or not isinstance(n_modes, int) or not 1 <= n_modes <= 20:
@@ -108,14 +115,10 @@ def beam_theory(values: Mapping[str, float] | None = None, *, n_modes: int = 3) 
     rho = ml / L
     roots = beam.clamped_free_roots(n_modes)
     w = beam.natural_frequencies(n_modes, E * second_moment, rho, L)
-    return {"beta_L": roots.tolist(), "natural_frequencies_rad_s": w.tolist(),
-            "natural_frequencies_Hz": (w / (2 * math.pi)).tolist(),
-            "node_positions": [(beam.node_positions(i, L) / L).tolist()
-                               for i in range(1, n_modes + 1)],
-            "flexural_rigidity_Nm2": E * second_moment, "mass_per_length_kg_m": rho,
-            "inputs": {"E": E, "I": second_moment, "ml": ml, "Ll": L},
-            "equations": "cos(bL) cosh(bL) = -1 (solved numerically); omega_i = (b_i L)^2 "
-                         "sqrt(EI / (rho L^4)), rho = ml / Ll (lab 003 eqs. 1.24-1.26)"}
+    return BeamTheory(tuple(roots.tolist()), tuple(w.tolist()),
+                      tuple(tuple((beam.node_positions(i, L) / L).tolist())
+                            for i in range(1, n_modes + 1)),
+                      E * second_moment, rho, {"E": E, "I": second_moment, "ml": ml, "Ll": L})
 
 
 def twin_modes(rig) -> dict[str, Any] | None:
@@ -200,16 +203,6 @@ def dominant_peaks(spectrum: Spectrum, *, count: int = 2, min_frequency_Hz: floa
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class ChirpResult:
-    """The chirp run, the spectrum of alpha and its dominant peaks."""
-
-    run: Run
-    spectrum: Spectrum
-    peaks: list[SpectralPeak]
-    chirp: Chirp
-
-
 def chirp_experiment(rig, *, chirp: Chirp = CHIRP, limit_rad: float | None = None) -> ChirpResult:
     """Chirp voltage into the hub-free rig; amplitude spectrum of alpha and its peaks."""
     dt = rig.sample_time_s
@@ -222,42 +215,6 @@ def chirp_experiment(rig, *, chirp: Chirp = CHIRP, limit_rad: float | None = Non
     spec = amplitude_spectrum(run.time, run["alpha"])
     peaks = dominant_peaks(spec, count=2, max_frequency_Hz=chirp.stop_Hz)
     return ChirpResult(run, spec, peaks, chirp)
-
-
-@dataclass(frozen=True, eq=False)
-class ModeShape:
-    """A measured (twin) deflection shape at one drive frequency, with theory."""
-
-    mode: int
-    frequency_rad_s: float
-    amplitude_V: float
-    x_over_L: np.ndarray
-    measured: np.ndarray
-    theory: np.ndarray
-    measured_nodes: tuple[float, ...]
-    theory_nodes: tuple[float, ...]
-    hub_amplitude_deg: float
-    run: Run = field(repr=False)
-    #: The shape as seen from the bench, ``x theta + w(x)`` (hub rotation included).
-    seen: np.ndarray | None = None
-    seen_nodes: tuple[float, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain description (shapes sampled at 41 points)."""
-        step = max(1, (self.x_over_L.size - 1) // 40)
-        return {"mode": self.mode, "drive_frequency_rad_s": self.frequency_rad_s,
-                "drive_frequency_Hz": self.frequency_rad_s / (2 * math.pi),
-                "amplitude_V": self.amplitude_V, "measured_nodes_x_over_L":
-                    list(self.measured_nodes), "theory_nodes_x_over_L": list(self.theory_nodes),
-                "hub_amplitude_deg": self.hub_amplitude_deg,
-                "x_over_L": self.x_over_L[::step].tolist(),
-                "measured_shape": self.measured[::step].tolist(),
-                "theory_shape": self.theory[::step].tolist(),
-                "seen_nodes_x_over_L": list(self.seen_nodes),
-                "seen_shape": None if self.seen is None else self.seen[::step].tolist(),
-                "normalization": "largest |v| = 1, tip positive; measured: w(x) relative to "
-                                 "the hub; seen: x theta + w(x), as from the bench (nodes "
-                                 "within 0.05 L of the hub not counted)"}
 
 
 class _ShapeRecorder(OpenLoop):
@@ -283,7 +240,8 @@ def _nodes(x: np.ndarray, y: np.ndarray, start: float = 0.05) -> tuple[float, ..
     return tuple(float(x[j] - y[j] * (x[j + 1] - x[j]) / (y[j + 1] - y[j])) for j in i)
 
 
-def _normalized(y: np.ndarray) -> np.ndarray:
+def normalized_shape(y: np.ndarray) -> np.ndarray:
+    """A shape scaled to a largest ``|v|`` of 1, tip positive."""
     y = y / np.max(np.abs(y))
     return -y if y[-1] < 0 else y
 
@@ -321,9 +279,9 @@ def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V
     roots = beam.clamped_free_roots(c.size)
     W = sum(ci * beam.mode_shape(xs * L, r, L) for ci, r in zip(c, roots, strict=True))
     seen_c = W + xs * L * (th[0] - 1j * th[1])
-    measured, seen = (_normalized(np.real(z * np.exp(-0.5j * np.angle(np.sum(z**2)))))
+    measured, seen = (normalized_shape(np.real(z * np.exp(-0.5j * np.angle(np.sum(z**2)))))
                       for z in (W, seen_c))  # each in its principal phase
-    theory = _normalized(lab_mode_shape(xs * L, roots[mode - 1], L))
+    theory = normalized_shape(lab_mode_shape(xs * L, roots[mode - 1], L))
     return ModeShape(mode, float(frequency_rad_s), float(amplitude_V), xs, measured, theory,
                      _nodes(xs, measured), tuple(float(v) for v in beam.node_positions(mode)),
                      float(np.degrees(math.hypot(th[0], th[1]))), run, seen, _nodes(xs, seen))
@@ -356,55 +314,17 @@ def simulate_from_measurement(model, gain, run: Run, *, partial: bool, setpoint,
     return sim
 
 
-# --- everything -----------------------------------------------------------------------------------
-def summary_lines(results: Mapping[str, Any]) -> list[str]:
-    """Terminal lines for the vibration analysis of a lab run's results (JSON-ready)."""
-    def num(v, fmt=".2f"):
-        return v if isinstance(v, str) else format(v, fmt)
-
-    lines = []
-    rf = results.get("repeated_free_oscillation", {})
-    if "average" in rf:
-        lines.append(f"averaged over {len(rf['records'])} free oscillations: Ks = "
-                     f"{rf['average']['stiffness_Nm_per_rad']:.4f} N*m/rad")
-    peaks = results["modes"]["chirp"]["peaks_Hz"]
-    theory = results["modes"]["beam_theory"]["natural_frequencies_Hz"][:2]
-    lines.append(f"chirp peaks {', '.join(f'{p:.2f}' for p in peaks)} Hz; beam theory "
-                 f"{', '.join(f'{f:.2f}' for f in theory)} Hz")
-    for case, a in results["frequency_analysis"].items():
-        lines.append(f"{case:14s} bandwidth {num(a['bandwidth_rad_s'])} rad/s, GM "
-                     f"{num(a['gain_margin_dB'])} dB, PM {num(a['phase_margin_deg'], '.1f')} deg")
-    return lines
-
-
-@dataclass(frozen=True, eq=False)
-class VibrationResult:
-    """Objects behind the ``modes`` and ``frequency_analysis`` results (for the report)."""
-
-    repeated: RepeatedFreeOscillation | None
-    chirp: ChirpResult | None
-    shapes: list[ModeShape]
-    frequency: dict[str, Any]
-    simulations: dict[str, Run]
-    free_runs: dict[str, Run]
-
-
-def run_vibration(*, rig, model, design, stages: Mapping[str, Any], setup, inertia: float,
+# --- everything -----------------------------------------------------------------------------
+def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: float,
                   derivative_cutoff_rad_s, lab: str, free_oscillation_s: float = 5.0,
                   limit_rad: float | None = None,
-                  say: Callable[[str], None] = lambda m: None
-                  ) -> tuple[dict[str, Any], dict[str, Run], VibrationResult]:
+                  say: Callable[[str], None] = lambda m: None) -> VibrationResult:
     """The vibration procedures after the closed-loop stages.
 
-    Returns
-    -------
-    results : dict
-        ``repeated_free_oscillation``, ``modes``, ``frequency_analysis`` and
-        ``simulation_vs_experiment`` entries for results.json (not yet JSON-ready).
-    runs : dict
-        The new runs, to be written with the others.
-    objects : VibrationResult
-        For the report.
+    ``stages`` are the lab's tracking stages (``full_state`` and ``partial_state`` are
+    simulated again from their measured initial states).  Returns the typed results;
+    their :meth:`~VibrationResult.parts` go into results.json and their runs into the
+    data files.
     """
     runs: dict[str, Run] = {}
     say("repeated free oscillations: tip, middle, base")
@@ -412,10 +332,10 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], setup, inert
         rep, free_runs = repeated_free_oscillation(rig, inertia=inertia,
                                                    duration_s=free_oscillation_s,
                                                    limit_rad=limit_rad)
-        rep_error = None
+        repeated = RepeatedResult(rep, free_runs)
     except DataError as exc:  # a bad push on a real rig must not lose the closed-loop work
-        rep, free_runs, rep_error = None, {}, str(exc)
-    for loc, r in free_runs.items():
+        rep, repeated = None, RepeatedResult(None, {}, str(exc))
+    for loc, r in repeated.runs.items():
         runs[f"free_oscillation_{loc}"] = r
 
     theory = beam_theory(n_modes=3)
@@ -423,20 +343,6 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], setup, inert
     ch = chirp_experiment(rig, limit_rad=limit_rad)
     runs["chirp"] = ch.run
     twin = twin_modes(rig)
-    wn_free = rep.average.natural_frequency_rad_s if rep else math.nan
-    comparison = []
-    for i in range(2):
-        p = ch.peaks[i] if i < len(ch.peaks) else None
-        row = {"mode": i + 1, "chirp_peak_Hz": p.frequency_Hz if p else math.nan,
-               "chirp_peak_amplitude_deg": math.degrees(p.value) if p else math.nan,
-               "beam_theory_Hz": theory["natural_frequencies_Hz"][i],
-               "free_oscillation_Hz": wn_free / (2 * math.pi) if i == 0 else math.nan}
-        if twin:
-            row["twin_clamped_Hz"] = twin["clamped_Hz"][i]
-            row["twin_hub_free_natural_Hz"] = twin["hub_free_natural_Hz"][i]
-            peaks = twin["gauge_response_peaks_Hz"]
-            row["twin_response_peak_Hz"] = peaks[i] if i < len(peaks) else math.nan
-        comparison.append(row)
 
     say("mode shapes: sine at the first two chirp peaks")
     shapes = []
@@ -446,6 +352,8 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], setup, inert
         if s is not None:
             shapes.append(s)
             runs[f"mode_shape_{i + 1}"] = s.run
+    modes = ModesResult(theory, twin, ch, tuple(shapes),
+                        rep.average.natural_frequency_rad_s if rep else math.nan)
 
     say("frequency analysis: bandwidth and margins")
     analyses = {"full_state": analyze_state_feedback(model, design.gain, label="full-state"),
@@ -453,47 +361,12 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], setup, inert
                                                         label="partial-state")}
 
     say("simulation from the measured initial conditions")
-    sims, sim_results = {}, {}
+    sims = {}
     for name, partial in (("full_state", False), ("partial_state", True)):
         meas = stages[name].run
         sim = simulate_from_measurement(model, design.gain, meas, partial=partial,
                                         setpoint=meas["setpoint"],
                                         derivative_cutoff_rad_s=derivative_cutoff_rad_s, lab=lab)
-        sims[name] = sim
+        sims[name] = SimulationComparison(meas, sim)
         runs[f"simulation_from_measured_{name}"] = sim
-        n = min(sim.time.size, meas.time.size)
-        sim_results[name] = {
-            "initial_state": sim.meta["x0"], "initial_state_rule":
-                "theta, alpha averaged over the first 10 samples of the measured run (alpha "
-                "relative to the controller's zero); velocities 0",
-            "fit_percent_theta": fit_percent(meas["theta"][:n], sim["theta"][:n]),
-            "fit_percent_alpha": fit_percent(meas["alpha"][:n] - meas["alpha"][0],
-                                             sim["alpha"][:n]),
-            "stop_reason": sim.meta.get("stop_reason")}
-
-    results = {
-        "repeated_free_oscillation": ({**rep.to_dict(kind="rotary"), "table_B1": rep.table()}
-                                      if rep else {"error": rep_error}),
-        "modes": {"beam_theory": theory, "twin": twin,
-                  "chirp": {"amplitude_V": ch.chirp.amplitude, "start_Hz": ch.chirp.start_Hz,
-                            "stop_Hz": ch.chirp.stop_Hz, "duration_s": ch.chirp.duration_s,
-                            "stop_reason": ch.run.meta.get("stop_reason"),
-                            "max_abs_alpha_deg": float(np.degrees(np.max(np.abs(
-                                ch.run["alpha"] - ch.run["alpha"][0])))),
-                            "spectrum": "single-sided amplitude, P1 = 2|FFT|/N (lab appendix)",
-                            "peak_rule": f"local maxima of the spectrum smoothed over "
-                                         f"{PEAK_SMOOTHING_HZ:g} Hz, >= 1 Hz apart",
-                            "peaks_Hz": [p.frequency_Hz for p in ch.peaks],
-                            "peak_amplitudes_deg": [math.degrees(p.value) for p in ch.peaks]},
-                  "comparison": comparison,
-                  "mode_shapes": [s.to_dict() for s in shapes],
-                  "table_B2": [{"mode": s.mode, "node": j + 1, "theory_x_over_L": th,
-                                "measured_x_over_L": (s.measured_nodes[j]
-                                                      if j < len(s.measured_nodes) else math.nan),
-                                "seen_x_over_L": (s.seen_nodes[j]
-                                                  if j < len(s.seen_nodes) else math.nan)}
-                               for s in shapes for j, th in enumerate(s.theory_nodes)]},
-        "frequency_analysis": {k: a.to_dict() for k, a in analyses.items()},
-        "simulation_vs_experiment": sim_results,
-    }
-    return results, runs, VibrationResult(rep, ch, shapes, analyses, sims, free_runs)
+    return VibrationResult(repeated, modes, analyses, sims, runs)

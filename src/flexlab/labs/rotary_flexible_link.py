@@ -9,48 +9,45 @@
 4. LQR design (sec. 3.2.3) and closed-loop simulation on the model (sec. 3.4.1);
 5. the same controller on the rig with full-state feedback (sec. 3.4.2) and with
    partial-state feedback (sec. 3.4.3), all tracking a +-30 deg, 0.33 Hz
-   rate-limited square wave and checked against the specifications of sec. 3.1.
+   rate-limited square wave and checked against the specifications of sec. 3.1;
+6. the vibration analysis of lab 003 (:mod:`flexlab.labs.link_vibration`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from flexlab.analysis.specs import Spec
-from flexlab.control.state_feedback import OpenLoop
-from flexlab.design.lqr import LQRDesign, lqr
+from flexlab.control.state_feedback import OpenLoop, StateFeedback
+from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.identify.free_oscillation import identify_free_oscillation
-from flexlab.labs.common import (
-    TrackingSetup,
-    TrackingStage,
-    json_ready,
-    results_header,
-    run_tracking,
-    run_validation,
-)
+from flexlab.labs import base
+from flexlab.labs.base import Lab, LabResult, OscillatingBody
+from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
+from flexlab.labs.registry import info_of
+from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
-from flexlab.params.catalog import ROTARY_FLEXIBLE_LINK, rotary_flexible_link_nominal
+from flexlab.params.catalog import FLEXGAGE_BEAM, rotary_flexible_link_nominal
 from flexlab.params.core import ParameterSet
 from flexlab.plants import rotary_flexible_link as plant
-from flexlab.report.text import fixed as _num
+from flexlab.report.text import stage_line
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits, run_experiment
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import SquareWave
+from flexlab.tracking import TrackingSetup, TrackingStage, angle, run_tracking
 from flexlab.units import RAD_PER_DEG
-
-LAB_ID = ROTARY_FLEXIBLE_LINK
 
 #: Specifications of workbook 000, sec. 3.1.
 SPECS = (
     Spec("settling_time", "Servo angle settling time", "settling_time_s", 0.5, "s"),
     Spec("overshoot", "Servo angle percent overshoot", "overshoot_percent", 7.5, "%"),
-    Spec("link_deflection", "Maximum link deflection", "max_abs_link_deflection_deg", 10.0, "deg"),
+    Spec("deflection", "Maximum link deflection", "max_abs_deflection_deg", 10.0, "deg"),
     Spec("voltage", "Maximum motor voltage", "max_abs_voltage_V", 10.0, "V"),
 )
 
@@ -67,15 +64,23 @@ DEFAULT_DERIVATIVE_CUTOFFS_RAD_S = (2 * np.pi * 50.0, 2 * np.pi * 5.0)
 DEFAULT_Q = (400.0, 700.0, 3.0, 0.5)
 DEFAULT_R = 1.0
 
+#: The measured positions, in state order, and the one zeroed on its first reading (the
+#: strain gauge's offset, as the gauge module's offset trim would null it).
+POSITIONS = ("theta", "alpha")
+ZERO_AT_START = ("alpha",)
+
+CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
+
 
 def nominal_parameters() -> ParameterSet:
     """The lab's nominal design parameters (workbook 000 sec. 2.3.1)."""
     return rotary_flexible_link_nominal()
 
 
-def free_oscillation_inertia(params: Mapping[str, float]) -> tuple[float, str, str]:
-    """What oscillates in the lab's free-oscillation test: ``(value, kind, description)``."""
-    return params["Jl"], "rotary", f"Jl of {LAB_ID} ({params['Jl']:.6g} kg*m^2)"
+def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
+    """The link swings in the free-oscillation test: its inertia ``Jl``."""
+    return OscillatingBody(params["Jl"], "rotary", f"Jl of the flexible link "
+                           f"({params['Jl']:.6g} kg*m^2)")
 
 
 def linear_model(params: Mapping[str, float]) -> LinearModel:
@@ -83,17 +88,12 @@ def linear_model(params: Mapping[str, float]) -> LinearModel:
     return plant.linear_model(params)
 
 
-@dataclass(frozen=True)
-class LabConfig:
-    """Options of the lab run (keyword-only; unknown names are errors).
+@dataclass(frozen=True, kw_only=True)
+class RotaryFlexibleLinkConfig(base.LabConfig):
+    """Options of the link lab run (keyword-only; unknown names are errors).
 
     Attributes
     ----------
-    seed : int
-        Seed of the virtual rig's true parameters and noise.
-    overrides : mapping
-        Parameter values set by the user (``--set``); a user-set ``Ks`` is used
-        instead of the identified one.
     q, r : tuple, float, optional
         LQR weights (diagonal of Q; R).  When neither is given, the lab tunes them on
         the identified model (:func:`flexlab.design.tune.tune`, robust criterion,
@@ -111,10 +111,10 @@ class LabConfig:
         amplified, and a wide-band alpha_dot feeds it back until it goes unstable.
     free_oscillation_s : float
         Length of the free-oscillation record (the workbook records 5 s).
+    validation_step_V, validation_pulse_V : float
+        Inputs of the model validation.
     """
 
-    seed: int = 0
-    overrides: Mapping[str, float] = field(default_factory=dict)
     q: tuple[float, float, float, float] | None = None
     r: float | None = None
     amplitude_deg: float = 30.0
@@ -134,31 +134,29 @@ class LabConfig:
                           rate_limit_per_s=self.rate_limit_deg_s * RAD_PER_DEG)
         return TrackingSetup(setpoint=wave, duration_s=self.tracking_duration_s,
                              settling_band=self.settling_band, specs=SPECS,
-                             limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}))
+                             limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}),
+                             position=angle("theta", "servo angle θ"),
+                             deflection=angle("alpha", "link deflection α"))
 
 
-@dataclass(frozen=True, eq=False)
-class LabResult:
-    """Everything the lab produced: the results (JSON-ready), the runs, the objects."""
-
-    results: dict[str, Any]
-    runs: dict[str, Run]
-    parameters: ParameterSet
-    model: LinearModel
-    design: LQRDesign
-    stages: dict[str, TrackingStage]
-    identification: Any
-    #: The vibration analysis objects (``labs.link_vibration.VibrationResult``), if run.
-    vibration: Any = None
+#: The name the lab's configuration had in flexlab 0.1.0.
+LabConfig = RotaryFlexibleLinkConfig
 
 
-def check_config(config: LabConfig) -> None:
+def check_config(config: RotaryFlexibleLinkConfig) -> None:
     """Refuse bad weights before any experiment runs (raises DesignError)."""
     if config.q is not None or config.r is not None:
-        from flexlab.design.lqr import diagonal_weights
-
         diagonal_weights(config.q if config.q is not None else DEFAULT_Q,
                          config.r if config.r is not None else DEFAULT_R, 4)
+
+
+def feedback(gain, setup: TrackingSetup, *, sample_time_s: float, derivative_cutoff_rad_s,
+             partial: bool = False) -> StateFeedback:
+    """The lab's runtime controller for ``gain`` tracking ``setup``'s setpoint."""
+    return StateFeedback(gain, positions=POSITIONS, setpoint=setup.setpoint_samples(sample_time_s),
+                         sample_time_s=sample_time_s,
+                         derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial,
+                         zero_at_start=ZERO_AT_START)
 
 
 #: Margin inside each limit the default design keeps in simulation (10 %), and the
@@ -192,23 +190,24 @@ def tuning_family(params: Mapping[str, float], *, ks_spread: float = 0.1
             (f"Ks +{pct}", {"Ks": (1 + ks_spread) * ks}))
 
 
-def tuning_problem(params: ParameterSet | None = None, *, config: LabConfig | None = None,
+def tuning_problem(params: ParameterSet | None = None, *,
+                   config: RotaryFlexibleLinkConfig | None = None,
                    sample_time_s: float = 1e-3, ks_spread: float = 0.1):
     """The lab's LQR tuning problem (for :func:`flexlab.design.tune.tune`).
 
     The tracking experiment, specs, velocity filters and zeroing are those of
-    :meth:`LabConfig.tracking_setup` and :func:`run_lab`; the robust criterion's plants
-    are :func:`tuning_family` (``ks_spread`` on the stiffness); the rig to confirm on is
-    the virtual twin.
+    :meth:`RotaryFlexibleLinkConfig.tracking_setup` and :func:`run_lab`; the robust
+    criterion's plants are :func:`tuning_family` (``ks_spread`` on the stiffness); the
+    rig to confirm on is the virtual twin.
     """
     from flexlab.design.tune import TuningProblem
 
-    config = config or LabConfig()
+    config = config or RotaryFlexibleLinkConfig()
     params = params if params is not None else nominal_parameters()
     return TuningProblem(
-        lab=LAB_ID, params=params,
+        lab=LAB.id, params=params,
         model_factory=linear_model, setup=config.tracking_setup(),
-        positions=("theta", "alpha"), zero_at_start=("alpha",),
+        positions=POSITIONS, zero_at_start=ZERO_AT_START,
         derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, sample_time_s=sample_time_s,
         weight_names=("q1", "q2", "q3", "q4"), bounds=TUNING_BOUNDS, base_q=DEFAULT_Q,
         r=DEFAULT_R, robust_family=tuning_family(params, ks_spread=ks_spread),
@@ -224,6 +223,13 @@ def real_rig_factory() -> Callable[[], Rig]:
     return QuanserRig
 
 
+def make_virtual_rig(seed: int, sample_time_s: float = 1e-3) -> Rig:
+    """The virtual twin of the rotary flexible link."""
+    from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
+
+    return VirtualFlexibleLinkRig(seed=seed, sample_time_s=sample_time_s)
+
+
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
     """A few lines for the terminal after a run."""
     r = results
@@ -233,37 +239,54 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
     if "Ks" in r["rig"].get("true_parameters", {}):
         line += f"; the twin's true Ks = {r['rig']['true_parameters']['Ks']:.4f}"
     lines = [line, f"K = [{', '.join(f'{v:.4g}' for v in r['design']['K'])}]"]
-    for stage in ("simulation", "full_state", "partial_state"):
-        s = r[stage]
-        verdict = ", ".join(f"{k} {'pass' if v['pass'] else 'FAIL'}" for k, v in s["specs"].items())
-        lines.append(f"{stage:14s} ts={_num(s['settling_time_s'])} s  "
-                     f"PO={_num(s['overshoot_percent'])} %  "
-                     f"|alpha|max={_num(s['max_abs_link_deflection_deg'])} deg  "
-                     f"|Vm|max={_num(s['max_abs_voltage_V'])} V  [{verdict}]")
+    lines += [stage_line(stage, r[stage], ("|alpha|max", "max_abs_deflection_deg", "deg", 3))
+              for stage in ("simulation", "full_state", "partial_state")]
     if "modes" in r and "frequency_analysis" in r:  # the vibration analysis of lab 003
-        from flexlab.labs.link_vibration import summary_lines as vibration_lines
+        from flexlab.labs.link_vibration_results import summary_lines as vibration_lines
 
         lines += vibration_lines(r)
     return lines
 
 
+def _design(model: LinearModel, params: ParameterSet, config: RotaryFlexibleLinkConfig,
+            dt: float, user_ks: bool) -> DesignPart:
+    """The LQR design: the user's weights, or weights tuned to the specs on the model."""
+    if config.q is not None or config.r is not None:
+        q = config.q if config.q is not None else DEFAULT_Q
+        r = config.r if config.r is not None else DEFAULT_R
+        design = lqr(model, Q=np.diag(q), R=r)
+        weights = {"rule": "given by the user", "chosen_q": list(np.diag(design.Q)),
+                   "chosen_r": float(design.R[0, 0])}
+        return DesignPart(design, CONTROL_LAW, {"weights": weights})
+    # the tuner on the identified model, robust to the friction the model lacks
+    from flexlab.design.tune import tune
+
+    problem = tuning_problem(params, config=config, sample_time_s=dt,
+                             ks_spread=0.1 if user_ks else 0.02)
+    tried = [tune(problem, margin=TUNING_MARGIN, criterion="robust")]
+    for fallback in TUNING_FALLBACK_MARGINS:
+        if tried[-1].passed:
+            break
+        tried.append(tune(problem, margin=fallback, criterion="robust"))
+    tuning = tried[-1] if tried[-1].passed else tried[0]
+    design = lqr(model, Q=np.diag(tuning.q), R=tuning.r)
+    weights = {"rule": tuning.rule, "chosen_q": list(np.diag(design.Q)),
+               "chosen_r": float(design.R[0, 0])}
+    return DesignPart(design, CONTROL_LAW, {
+        "weights": weights,
+        "tuning": {**tuning.to_dict(), "margins_tried": [t.margin for t in tried],
+                   "blocking_at_margin": {f"{t.margin:g}": t.blocking for t in tried
+                                          if t.blocking}}})
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3) -> Rig:
-    """The virtual twin of the rotary flexible link."""
-    from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
-
-    return VirtualFlexibleLinkRig(seed=seed, sample_time_s=sample_time_s)
-
-
-def run_lab(*, config: LabConfig | None = None,
+def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
             progress: Callable[[str], None] | None = None) -> LabResult:
     """Do the whole lab and return the results.
 
     Parameters
     ----------
-    config : LabConfig, optional
+    config : RotaryFlexibleLinkConfig, optional
         Options (seed, overrides, weights, setpoint).
     rig_factory : callable, optional
         Returns the rig to use (default: the virtual twin seeded with ``config.seed``).
@@ -274,20 +297,20 @@ def run_lab(*, config: LabConfig | None = None,
     -------
     LabResult
     """
-    config = config or LabConfig()
+    config = config or RotaryFlexibleLinkConfig()
+    check_config(config)
     say = progress or (lambda msg: None)
     rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
     dt = rig.sample_time_s
-    base = nominal_parameters().replace(**dict(config.overrides)) if config.overrides else \
-        nominal_parameters()
+    base = LAB.parameters(config.overrides)
+    limits = SafetyLimits({"alpha": LINK_LIMIT_RAD})
     runs: dict[str, Run] = {}
 
     # 1. stiffness from a free oscillation
     say("free oscillation: servo held, link perturbed")
     n_free = int(round(config.free_oscillation_s / dt))
     free = run_experiment(rig, OpenLoop(np.zeros(n_free)), duration_s=config.free_oscillation_s,
-                          experiment="free_oscillation",
-                          limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}),
+                          experiment="free_oscillation", limits=limits,
                           meta={"stage": "free_oscillation"})
     runs["free_oscillation"] = free
     ident = identify_free_oscillation(free.time, free["alpha"], inertia=base.Jl)
@@ -301,94 +324,54 @@ def run_lab(*, config: LabConfig | None = None,
 
     # 3. validation: step and pulse into rig and model
     say("model validation: step and pulse")
-    validation_runs, validation = run_validation(
-        rig, model, lab=LAB_ID, step_V=config.validation_step_V,
-        pulse_V=config.validation_pulse_V, limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}),
-        refer_alpha_offset=True)
-    runs.update(validation_runs)
+    validation = run_validation(rig, model, lab=LAB.id, step_V=config.validation_step_V,
+                                pulse_V=config.validation_pulse_V, limits=limits,
+                                refer_alpha_offset=True)
+    runs.update(validation.runs)
 
     # 4. design and simulation
     say("LQR design and closed-loop simulation")
     setup = config.tracking_setup()
-
-    def simulate(gain) -> TrackingStage:
-        return run_tracking("simulation", LinearModelRig(model, lab=LAB_ID, sample_time_s=dt),
-                            gain, setup, positions=("theta", "alpha"), zero_at_start=("alpha",),
-                            derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
-
-    tuning = None
-    if config.q is None and config.r is None:
-        # the tuner on the identified model, robust to the friction the model lacks
-        from flexlab.design.tune import tune
-
-        problem = tuning_problem(params, config=config, sample_time_s=dt,
-                                 ks_spread=0.1 if user_ks else 0.02)
-        tuning = tune(problem, margin=TUNING_MARGIN, criterion="robust")
-        tried = [tuning]
-        for fallback in TUNING_FALLBACK_MARGINS:
-            if tried[-1].passed:
-                break
-            tried.append(tune(problem, margin=fallback, criterion="robust"))
-        if tried[-1].passed:
-            tuning = tried[-1]
-        design = lqr(model, Q=np.diag(tuning.q), R=tuning.r)
-        stages = {"simulation": simulate(design.gain)}
-    else:
-        q = config.q if config.q is not None else DEFAULT_Q
-        r = config.r if config.r is not None else DEFAULT_R
-        design = lqr(model, Q=np.diag(q), R=r)
-        stages = {"simulation": simulate(design.gain)}
+    design = _design(model, params, config, dt, user_ks)
+    cut = config.derivative_cutoff_rad_s
+    stages: dict[str, TrackingStage] = {"simulation": run_tracking(
+        "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
+        feedback(design.gain, setup, sample_time_s=dt, derivative_cutoff_rad_s=cut), setup)}
     # 5. on the rig: full- and partial-state feedback
     for name, partial in (("full_state", False), ("partial_state", True)):
         say(f"{name.replace('_', '-')} feedback on the rig")
-        stages[name] = run_tracking(name, rig, design.gain, setup, positions=("theta", "alpha"),
-                                    partial=partial, zero_at_start=("alpha",),
-                                    derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
-    for name, stage in stages.items():
-        runs[name] = stage.run
+        stages[name] = run_tracking(name, rig, feedback(design.gain, setup, sample_time_s=dt,
+                                                        derivative_cutoff_rad_s=cut,
+                                                        partial=partial), setup)
+    runs.update({name: stage.run for name, stage in stages.items()})
+    provenance = rig.provenance()  # before the vibration analysis adds more experiments
 
-    results = _results(config, rig, base, params, ident, user_ks, model, validation, design,
-                       stages, free)
-    results["design"]["weights"] = json_ready(
-        {"rule": tuning.rule if tuning else "given by the user",
-         "chosen_q": list(np.diag(design.Q)), "chosen_r": float(design.R[0, 0])})
-    if tuning is not None:
-        results["design"]["tuning"] = json_ready(
-            {**tuning.to_dict(), "margins_tried": [t.margin for t in tried],
-             "blocking_at_margin": {f"{t.margin:g}": t.blocking for t in tried if t.blocking}})
-    # 6. vibration analysis of lab 003 (after the rig's provenance above was taken):
-    # repeated free oscillations, beam modes, chirp, mode shapes, margins
+    # 6. vibration analysis of lab 003: repeated free oscillations, beam modes, chirp,
+    # mode shapes, margins, simulation from the measured initial state
     from flexlab.labs.link_vibration import run_vibration
 
-    vib_results, vib_runs, vibration = run_vibration(
-        rig=rig, model=model, design=design, stages=stages, setup=setup, inertia=base.Jl,
-        derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, lab=LAB_ID,
-        free_oscillation_s=config.free_oscillation_s, limit_rad=LINK_LIMIT_RAD, say=say)
-    runs.update(vib_runs)
-    results.update(json_ready(vib_results))
-    return LabResult(results=results, runs=runs, parameters=params, model=model, design=design,
-                     stages=stages, identification=ident, vibration=vibration)
+    vibration = run_vibration(rig=rig, model=model, design=design.design, stages=stages,
+                              inertia=base.Jl, derivative_cutoff_rad_s=cut, lab=LAB.id,
+                              free_oscillation_s=config.free_oscillation_s,
+                              limit_rad=LINK_LIMIT_RAD, say=say)
+    runs.update(vibration.runs)
+    parts = {"identification": IdentificationPart(ident, free, not user_ks, kind="rotary"),
+             "model": ModelPart(model, params), "validation": validation, "design": design}
+    return LabResult(lab=LAB, config=config, rig=provenance, nominal=nominal_parameters(),
+                     parameters=params, model=model, parts=parts, stages=stages, runs=runs,
+                     extras=vibration.parts())
 
 
-def _results(config, rig, base, params, ident, user_ks, model, validation, design, stages,
-             free) -> dict[str, Any]:
-    ident_dict = ident.to_dict(kind="rotary")
-    ident_dict["used_in_model"] = not user_ks
-    ident_dict["stop_reason"] = free.meta.get("stop_reason")
-    out = {
-        **results_header(LAB_ID, config=config, rig=rig, nominal=nominal_parameters(),
-                         params=params),
-        "identification": ident_dict,
-        "model": {**model.to_dict(), "parameters": params.as_dict()},
-        "validation": {
-            "fit_percent_theta": min(v["fit_percent_theta"] for v in validation.values()),
-            "fit_percent_alpha": min(v["fit_percent_alpha"] for v in validation.values()),
-            "rule": "worst of the step and pulse experiments",
-            **validation,
-        },
-        "design": {**design.to_dict(), "control_law": "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"},
-    }
-    for name, stage in stages.items():
-        out[name] = stage.to_dict()
-    out["summary"] = {name: stage.to_dict()["all_specs_pass"] for name, stage in stages.items()}
-    return json_ready(out)
+def _build_report(result: LabResult, **options):
+    from flexlab.report.rotary_flexible_link import build
+
+    return build(result, **options)
+
+
+LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_method="LQR",
+          nominal_parameters=nominal_parameters, linear_model=linear_model,
+          oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
+          real_rig_factory=real_rig_factory, procedure=run_lab, check_config=check_config,
+          summary_lines=summary_lines, build_report=_build_report,
+          tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
+          frequency_analysis=True)

@@ -63,23 +63,30 @@ def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]
 
 
 def free_oscillation_figure(run: Run, ident) -> Figure:
-    """The free-oscillation record with the peaks used for identification."""
+    """The free-oscillation record with the peaks used for identification.
+
+    ``ident`` is the identification as results.json has it (``peak_times_s``,
+    ``peak_values_rad``, ``offset_rad``, ``n_periods``, ``natural_frequency_rad_s``,
+    ``damping_ratio``).
+    """
     t = run.time
     a = run["alpha"] * DEG_PER_RAD
     fig = Figure(figsize=(8.0, 3.6), layout="constrained")
     ax = fig.subplots()
     ax.plot(t, a, color=_COLORS["measured"], lw=1.0, label="measured link angle")
-    peaks_t = np.asarray(ident.peak_times_s)
-    peaks_y = (np.asarray(ident.peak_values) + ident.offset) * DEG_PER_RAD
+    offset = float(ident["offset_rad"])
+    peaks_t = np.asarray(ident["peak_times_s"], dtype=float)
+    peaks_y = (np.asarray(ident["peak_values_rad"], dtype=float) + offset) * DEG_PER_RAD
     ax.plot(peaks_t, peaks_y, "v", color=_COLORS["model"], ms=6,
-            label=f"peaks used ({len(peaks_t)} peaks, {ident.n_periods} periods)")
-    ax.axhline(ident.offset * DEG_PER_RAD, color="0.45", ls=":", lw=0.9, label="rest offset")
+            label=f"peaks used ({len(peaks_t)} peaks, {ident['n_periods']} periods)")
+    ax.axhline(offset * DEG_PER_RAD, color="0.45", ls=":", lw=0.9, label="rest offset")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("link angle α (deg)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(f"Free oscillation, servo held: $\\omega_n$ = {ident.natural_frequency_rad_s:.2f} "
-                 f"rad/s, ζ = {ident.damping_ratio:.4f}", fontsize=10)
+    ax.set_title(f"Free oscillation, servo held: $\\omega_n$ = "
+                 f"{ident['natural_frequency_rad_s']:.2f} rad/s, ζ = {ident['damping_ratio']:.4f}",
+                 fontsize=10)
     return fig
 
 

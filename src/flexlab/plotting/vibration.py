@@ -60,23 +60,42 @@ def spectrum_figure(spectrum, peaks: Sequence, *, theory_Hz: Sequence[float] = (
     return fig
 
 
+def theory_mode_shapes_figure(theory) -> Figure:
+    """Clamped-free mode shapes of beam theory (``flexlab beam --plot``), one panel per mode.
+
+    ``theory`` is a :class:`~flexlab.labs.link_vibration_results.BeamTheory` (``beta_L``,
+    ``natural_frequencies_rad_s``, ``node_positions``).
+    """
+    from flexlab.plants import beam
+
+    n = len(theory.beta_L)
+    fig = Figure(figsize=(8.0, 1.0 + 2.6 * n), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    xs = np.linspace(0.0, 1.0, 401)
+    for i, ax in enumerate(axes):
+        v = beam.mode_shape(xs, theory.beta_L[i], 1.0)
+        v = v / np.max(np.abs(v))
+        v = -v if v[-1] < 0 else v
+        nodes = theory.node_positions[i]
+        ax.plot(xs, v, "--", color="0.3", lw=1.3, label="theory, eq. 1.25")
+        for x in nodes:
+            ax.plot([x], [0], "o", mfc="none", color="0.3", ms=8)
+        ax.set_title(f"mode {i + 1} ({theory.natural_frequencies_rad_s[i]:.1f} rad/s): nodes at "
+                     f"x/L = {', '.join(f'{x:.4f}' for x in nodes) or 'none'}", fontsize=9)
+        ax.axhline(0, color="0.6", lw=0.7)
+        ax.set_ylabel("v(x) / max|v|")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("position along the link x/L")
+    fig.suptitle("Clamped-free mode shapes, eq. 1.25", fontsize=11)
+    return fig
+
+
 def mode_shape_figure(shapes: Sequence) -> Figure:
     """Theoretical (eq. 1.25) and measured shapes with their nodes, one panel per mode."""
     fig = Figure(figsize=(8.0, 1.0 + 2.6 * len(shapes)), layout="constrained")
     axes = fig.subplots(len(shapes), 1, sharex=True, squeeze=False)[:, 0]
-    theory_only = all(s.run is None for s in shapes)
     for ax, s in zip(axes, shapes, strict=True):
         ax.plot(s.x_over_L, s.theory, "--", color="0.3", lw=1.3, label="theory, eq. 1.25")
-        if theory_only:  # beam theory alone (flexlab beam --plot)
-            for n in s.theory_nodes:
-                ax.plot([n], [0], "o", mfc="none", color="0.3", ms=8)
-            ax.set_title(f"mode {s.mode} ({s.frequency_rad_s:.1f} rad/s): nodes at x/L = "
-                         f"{', '.join(f'{n:.4f}' for n in s.theory_nodes) or 'none'}",
-                         fontsize=9)
-            ax.axhline(0, color="0.6", lw=0.7)
-            ax.set_ylabel("v(x) / max|v|")
-            ax.grid(True, alpha=0.3)
-            continue
         ax.plot(s.x_over_L, s.measured, color="#1f77b4", lw=1.5,
                 label=f"rig, relative to the hub (sine at {s.frequency_rad_s:.1f} rad/s)")
         if s.seen is not None:
@@ -88,6 +107,7 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
             ax.plot([n], [0], "o", mfc="none", color="0.3", ms=8)
         for n in s.measured_nodes:
             ax.plot([n], [0], "x", color="#d62728", ms=8, mew=2)
+
         def fmt(nodes):
             return ", ".join(f"{n:.3f}" for n in nodes) or "none"
 
@@ -99,8 +119,7 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", fontsize=8)
     axes[-1].set_xlabel("position along the link x/L")
-    fig.suptitle("Clamped-free mode shapes, eq. 1.25" if theory_only else
-                 "Mode shapes: theory (clamped link) and the virtual rig", fontsize=11)
+    fig.suptitle("Mode shapes: theory (clamped link) and the virtual rig", fontsize=11)
     return fig
 
 

@@ -7,14 +7,24 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flexlab.plotting.figures import Trace, save_png, stacked_figure
-from flexlab.report.html import Report, pass_fail
+from flexlab.plotting.figures import Trace, stacked_figure
+from flexlab.report.html import Report
+from flexlab.report.sections import (
+    ReportContext,
+    method_notes,
+    parameters_table,
+    rig_note,
+    spec_check_table,
+    summary_table,
+    tracking_figures,
+)
+from flexlab.report.text import fixed
 from flexlab.report.text import matrix_text as _matrix
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 from flexlab.runs import Run
 
-_STAGES = {"simulation": "LQR, simulation on the model", "lqr_rig": "LQR on the rig",
+STAGES = {"simulation": "LQR, simulation on the model", "lqr_rig": "LQR on the rig",
            "lqi_simulation": "LQI, simulation on the model", "lqi_rig": "LQI on the rig"}
 _MM = 1e3
 
@@ -63,47 +73,13 @@ def cart_figure(runs: list[tuple[str, Run, str]], *, title: str, voltage_limit_V
                           height_ratios=(1.2, 1.0, 0.8, 0.8))
 
 
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
-    r = result.results
-    rep = Report(f"{lab_title} lab report")
-    rig = r["rig"]
-    true = rig.get("true_parameters", {})
+def identification_section(ctx: ReportContext) -> None:
+    """Sec. 2: the clamped free response and Identify(p1, p2, Period)."""
+    r, rep = ctx.results, ctx.report
     ident = r["identification"]
-
-    def fig(name: str, figure) -> bytes:
-        return save_png(figure, figures_dir / f"{name}.png")
-
-    rep.paragraph(f"Rig: {rig.get('kind', 'unknown')}"
-                  + (f" (seed {rig.get('seed')})" if "seed" in rig else "")
-                  + f"; sample time {rig.get('sample_time_s', 0) * 1000:.1f} ms. Positions are "
-                  "shown in millimetres; computations use metres.")
-    rep.heading("Summary")
-    rows = [[_STAGES[s]] + [pass_fail(v["pass"]) for v in r[s]["specs"].values()]
-            for s in _STAGES]
-    labels = [v["label"] for v in r["simulation"]["specs"].values()]
-    rep.table(["experiment", *labels], rows, raw_cells=True,
-              caption="Specifications met (lab sec. 5, +-20 mm square wave at 0.33 Hz)")
-
-    rep.heading("1. Parameters")
-    used, nominal = r["parameters"]["used"], r["parameters"]["nominal"]
-    units = {rec.name: rec.unit for rec in result.parameters.records.values()}
-    rep.table(["name", "nominal", "used in the model", "unit", "source"],
-              [[k, nominal[k], used[k], units.get(k, ""), r["parameters"]["sources"][k]]
-               for k in used], caption="Design-model parameters (SI units)")
-    rep.paragraph("Mc and Mc2 are lumped masses (lab hint 2): Mc = M_cart + M_weight + "
-                  "eta_g Kg² Jm / r_mp² + M_connector + M_spring/2, Mc2 = M_cart2 + 2 M_weight2 + "
-                  "M_connector + M_spring/2. [ASSUMED] values are not public (LFJC-E cart, "
-                  "weights, spring): they are plausible nominal values, and the free response "
-                  "finds the unit's Ks and Beq2.")
-    rep.paragraph("Sources: [IP02-CFG] IP02 user manual and Quanser configuration values; "
-                  "[LAB004] the university Single Linear Flexible Joint lab (hints 2 and 3 of "
-                  "assignment 2); [ASSUMED] chosen for this project. See "
-                  "docs/labs/linear-flexible-joint.md.")
-
+    true = r["rig"].get("true_parameters", {})
     rep.heading("2. Ks and Beq2 from the free response")
-    n1 = rep.figure(fig("fig1_free_response",
-                        free_response_figure(result.runs["free_oscillation"], ident)),
+    n1 = ctx.figure("free_response", free_response_figure(ctx.runs["free_oscillation"], ident),
                     caption="The load cart released from a compressed spring with the motorized "
                     "cart clamped. Triangles: the first two positive peaks p1 and p2.",
                     alt="free response")
@@ -118,8 +94,8 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
             ["Beq2 = 2 ζ ω_n Mc2", ident["damping_Ns_per_m"], "N s/m"]]
     if "Ks" in true:
         rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N/m"],
-                 ["identification error in Ks", 100 * (ident["stiffness_N_per_m"] / true["Ks"]
-                                                       - 1), "%"],
+                 ["identification error in Ks",
+                  100 * (ident["stiffness_N_per_m"] / true["Ks"] - 1), "%"],
                  ["virtual rig's true Beq2", true["Beq2"], "N s/m"]]
     rep.table(["quantity", "value", "unit"], rows,
               caption=f"Identify(p1, p2, Period) on the record of Figure {n1}")
@@ -128,7 +104,11 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
                   "damping alone, so Beq2 comes out somewhat higher than the twin's viscous "
                   "coefficient; Ks depends on the period and is hardly affected.")
 
-    model = r["model"]
+
+def model_section(ctx: ReportContext) -> None:
+    """Sec. 3: the two-cart model, stability, type and observability (assignment 2)."""
+    r, rep = ctx.results, ctx.report
+    model, used = r["model"], r["parameters"]["used"]
     rep.heading("3. Linear model")
     rep.paragraph("Generalized coordinates x_c and x_2; T = ½ Mc ẋ_c² + ½ Mc2 ẋ_2², "
                   "V = ½ Ks (x_2 - x_c)², Q_xc = F_c - Beq ẋ_c, Q_x2 = -Beq2 ẋ_2, and the force "
@@ -155,51 +135,48 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
                   "reconstructed; with C2 (the motorized cart's speed only) the common position "
                   "cannot, so closed-loop position control needs a position sensor.")
 
-    d, qi = r["design"], r["lqi_design"]
-    rep.heading("4. LQR and LQI design")
-    rep.paragraph(f"LQR: Q = diag({', '.join(f'{v:g}' for v in np.diag(d['Q']))}), R = "
-                  f"{d['R'][0][0]:g}, K = [{', '.join(f'{k:.4g}' for k in d['K'])}], "
-                  f"closed-loop poles {_poles(d['closed_loop_poles'])}. Law: {d['control_law']}.")
-    rep.paragraph(f"LQI: Q = diag({', '.join(f'{v:g}' for v in np.diag(qi['Q']))}), R = "
-                  f"{qi['R'][0][0]:g}, K = [{', '.join(f'{k:.4g}' for k in qi['K'])}], Ki = "
-                  f"{qi['Ki']:.4g} V/(m s), closed-loop poles {_poles(qi['closed_loop_poles'])}. "
-                  f"Law: {qi['control_law']}; {qi['anti_windup']} (band "
-                  f"{qi['integral_band_mm']:g} mm).")
 
-    rep.heading("5. Tracking the ±20 mm square wave")
+def _weights(design: dict) -> str:
+    return ", ".join(f"{v:g}" for v in np.diag(design["Q"]))
+
+
+def design_section(ctx: ReportContext) -> None:
+    """Sec. 4: the LQR and LQI designs."""
+    d, qi = ctx.results["design"], ctx.results["lqi_design"]
+    ctx.report.heading("4. LQR and LQI design")
+    ctx.report.paragraph(f"LQR: Q = diag({_weights(d)}), R = {d['R'][0][0]:g}, K = "
+                         f"[{', '.join(f'{k:.4g}' for k in d['K'])}], closed-loop poles "
+                         f"{_poles(d['closed_loop_poles'])}. Law: {d['control_law']}.")
+    ctx.report.paragraph(f"LQI: Q = diag({_weights(qi)}), R = {qi['R'][0][0]:g}, K = "
+                         f"[{', '.join(f'{k:.4g}' for k in qi['K'])}], Ki = {qi['Ki']:.4g} "
+                         f"V/(m s), closed-loop poles {_poles(qi['closed_loop_poles'])}. Law: "
+                         f"{qi['control_law']}; {qi['anti_windup']} (band "
+                         f"{qi['integral_band_mm']:g} mm).")
+
+
+def tracking_section(ctx: ReportContext) -> None:
+    """Sec. 5: the four tracking stages, the checks, LQR against LQI, steps 17-18."""
+    r, rep = ctx.results, ctx.report
     vlim = r["simulation"]["specs"]["voltage"]["limit"]
-    nums = {}
-    for stage in _STAGES:
-        s = r[stage]
-        nums[stage] = rep.figure(
-            fig(f"fig{rep.next_figure}_{stage}",
-                cart_figure([(_STAGES[stage], result.runs[stage], "#1f77b4")],
-                            title=_STAGES[stage], voltage_limit_V=vlim)),
-            caption=(f"{_STAGES[stage]}: ts = {_num(s['settling_time_s']):.3f} s, PO = "
-                     f"{_num(s['overshoot_percent']):.2f} %, steady-state error "
-                     f"{_num(s['steady_state_error_mm']):.4f} mm, largest |Vm| "
-                     f"{_num(s['max_abs_voltage_V']):.2f} V.")
-            if isinstance(s["settling_time_s"], float) else f"{_STAGES[stage]}: "
-            f"{s.get('stop_reason')}", alt=stage)
-    spec_rows = []
-    for stage in _STAGES:
-        for v in r[stage]["specs"].values():
-            spec_rows.append([_STAGES[stage], v["label"], f"<= {v['limit']:g} {v['unit']}",
-                              _num(v["value"]), pass_fail(v["pass"])])
-    rep.table(["experiment", "specification", "limit", "value", "verdict"], spec_rows,
-              raw_cells=True, caption=f"Specification checks "
-              f"({r['simulation']['settling_band_percent']:g} % band; "
-              f"{r['simulation']['metrics_rule']})")
-    cmp_ = rep.figure(fig(f"fig{rep.next_figure}_lqr_vs_lqi", cart_figure(
-        [("LQR, rig", result.runs["lqr_rig"], "#ff7f0e"),
-         ("LQI, rig", result.runs["lqi_rig"], "#1f77b4")],
-        title="LQR and LQI on the rig", voltage_limit_V=vlim)),
+    rep.heading("5. Tracking the ±20 mm square wave")
+    tracking_figures(
+        ctx, STAGES,
+        lambda run, title: cart_figure([(title, run, "#1f77b4")], title=title,
+                                       voltage_limit_V=vlim),
+        lambda s: (f"ts = {s['settling_time_s']:.3f} s, PO = {s['overshoot_percent']:.2f} %, "
+                   f"steady-state error {s['steady_state_error_mm']:.4f} mm, largest |Vm| "
+                   f"{s['max_abs_voltage_V']:.2f} V."))
+    spec_check_table(ctx, STAGES)
+    cmp_ = ctx.figure("lqr_vs_lqi", cart_figure(
+        [("LQR, rig", ctx.runs["lqr_rig"], "#ff7f0e"),
+         ("LQI, rig", ctx.runs["lqi_rig"], "#1f77b4")],
+        title="LQR and LQI on the rig", voltage_limit_V=vlim),
         caption="The same square wave with LQR and with LQI on the rig.", alt="LQR vs LQI")
     lq, li = r["lqr_rig"], r["lqi_rig"]
     rep.paragraph(
         f"Steady-state error (Figure {cmp_}): with LQR the load cart stops "
-        f"{abs(_num(lq['steady_state_error_mm'])):.4f} mm from the setpoint in the worst step, "
-        f"with LQI {abs(_num(li['steady_state_error_mm'])):.4f} mm; one encoder count is "
+        f"{abs(lq['steady_state_error_mm']):.4f} mm from the setpoint in the worst step, "
+        f"with LQI {abs(li['steady_state_error_mm']):.4f} mm; one encoder count is "
         f"{r['simulation']['specs']['steady_state_error']['limit']:.4f} mm. The model has no "
         "steady-state error (type 1, and the reference state [x_d, x_d, 0, 0]); on the rig "
         "the motorized cart sticks as soon as the controller's force falls inside the Coulomb "
@@ -208,29 +185,34 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
         if all(isinstance(x["steady_state_error_mm"], float) for x in (lq, li)) else
         "A rig run did not complete; see its figure.")
     rows = []
-    for title, stage, design in (("LQR", "lqr_rig", d), ("LQI", "lqi_rig", qi)):
+    for title, stage, design in (("LQR", "lqr_rig", r["design"]), ("LQI", "lqi_rig",
+                                                                     r["lqi_design"])):
         s = r[stage]
+        volts = ctx.runs[stage]["voltage"]
         rows += [[f"<b>{title}</b>", "", ""],
-                 ["weights", f"Q = diag({', '.join(f'{v:g}' for v in np.diag(design['Q']))}), "
-                  f"R = {design['R'][0][0]:g}", ""],
+                 ["weights", f"Q = diag({_weights(design)}), R = {design['R'][0][0]:g}", ""],
                  ["gain", f"K = [{', '.join(f'{k:.4g}' for k in design['K'])}]"
                   + (f", Ki = {design['Ki']:.4g}" if "Ki" in design else ""), ""],
                  ["percent overshoot PO", _num(s["overshoot_percent"]), "%"],
                  ["settling time ts (5 %)", _num(s["settling_time_s"]), "s"],
                  ["steady-state error e_ss", _num(s["steady_state_error_mm"]), "mm"],
-                 ["Vm min / max",
-                  f"{float(np.min(result.runs[stage]['voltage'])):.2f} / "
-                  f"{float(np.max(result.runs[stage]['voltage'])):.2f}", "V"]]
+                 ["Vm min / max", f"{float(np.min(volts)):.2f} / {float(np.max(volts)):.2f}",
+                  "V"]]
     rep.table(["quantity", "value", "unit"], rows, raw_cells=True,
               caption="Lab steps 17-18: final results on the rig")
 
-    rep.heading("6. Disturbance rejection")
+
+def disturbance_section(ctx: ReportContext) -> None:
+    """Sec. 6: the push on the load cart with LQR and with LQI."""
+    r, rep = ctx.results, ctx.report
+    vlim = r["simulation"]["specs"]["voltage"]["limit"]
     dist = r["disturbance"]
-    nd = rep.figure(fig(f"fig{rep.next_figure}_disturbance", cart_figure(
-        [("LQR", result.runs["disturbance_lqr"], "#ff7f0e"),
-         ("LQI", result.runs["disturbance_lqi"], "#1f77b4")],
+    rep.heading("6. Disturbance rejection")
+    nd = ctx.figure("disturbance", cart_figure(
+        [("LQR", ctx.runs["disturbance_lqr"], "#ff7f0e"),
+         ("LQI", ctx.runs["disturbance_lqi"], "#1f77b4")],
         title=f"A {dist['lqr']['force_N']:g} N, {dist['lqr']['pulse_width_s']:g} s push on the "
-              "load cart at zero setpoint", voltage_limit_V=vlim, setpoint=False)),
+              "load cart at zero setpoint", voltage_limit_V=vlim, setpoint=False),
         caption="Zero setpoint; a force pulse on the load cart (the finger of in-lab step 21) "
         f"from {dist['lqr']['pulse_start_s']:g} s.", alt="disturbance")
     rep.table(["controller", "peak |x_2| (mm)", "peak |x_c| (mm)", "recovery (s)",
@@ -240,15 +222,41 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
                 _num(v["max_abs_voltage_V"])] for k, v in dist.items()],
               caption=f"Disturbance rejection (Figure {nd}); {dist['lqr']['recovery_rule']}; "
               "the residual is the mean of the last 0.5 s")
-    rep.heading("7. Method notes")
-    rep.paragraph(
+
+
+def notes_text(results) -> str:
+    """How the linear lab's numbers are measured."""
+    return (
         "Steps are measured against the commanded level with a 5 % band (lab sec. 5); the "
         "first step, from rest, is listed but not counted. The steady-state error is the "
         "commanded level minus the mean load-cart position over the last 10 % of each step; "
         "'zero' is read as less than one encoder count. The voltage is the controller's "
         "demand before the ±10 V clip, so a design that would saturate fails. The square wave "
-        f"is rate limited to {r['config']['rate_limit_mm_s']:g} mm/s, like the rotary labs' "
-        "setpoints, so that gains stiff enough to beat the friction stay below 10 V. "
-        "Velocities come from filtered differences of the encoder positions, on the rig and in "
-        "simulation alike.", css_class="note")
-    return rep
+        f"is rate limited to {fixed(results['config']['rate_limit_mm_s'], 0)} mm/s, like the "
+        "rotary labs' setpoints, so that gains stiff enough to beat the friction stay below "
+        "10 V. Velocities come from filtered differences of the encoder positions, on the rig "
+        "and in simulation alike.")
+
+
+def build(result, *, figures_dir: Path) -> Report:
+    """Assemble the report of a linear lab ``result`` and write its figures to ``figures_dir``."""
+    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
+                        Path(figures_dir), result)
+    rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
+    summary_table(ctx, STAGES, caption="Specifications met (lab sec. 5, +-20 mm square wave at "
+                  "0.33 Hz)")
+    parameters_table(ctx, heading="1. Parameters", notes=(
+        "Mc and Mc2 are lumped masses (lab hint 2): Mc = M_cart + M_weight + eta_g Kg² Jm / "
+        "r_mp² + M_connector + M_spring/2, Mc2 = M_cart2 + 2 M_weight2 + M_connector + "
+        "M_spring/2. [ASSUMED] values are not public (LFJC-E cart, weights, spring): they are "
+        "plausible nominal values, and the free response finds the unit's Ks and Beq2.",
+        "Sources: [IP02-CFG] IP02 user manual and Quanser configuration values; [LAB004] the "
+        "university Single Linear Flexible Joint lab (hints 2 and 3 of assignment 2); "
+        "[ASSUMED] chosen for this project. See docs/labs/linear-flexible-joint.md."))
+    identification_section(ctx)
+    model_section(ctx)
+    design_section(ctx)
+    tracking_section(ctx)
+    disturbance_section(ctx)
+    method_notes(ctx, "7. Method notes", notes_text(ctx.results))
+    return ctx.report

@@ -4,7 +4,6 @@ mode shapes, Bode plots, margins, simulation against experiment."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 from flexlab.plotting.figures import overlay_figure
 from flexlab.plotting.vibration import (
@@ -13,7 +12,7 @@ from flexlab.plotting.vibration import (
     repeated_free_oscillation_figure,
     spectrum_figure,
 )
-from flexlab.report.html import Report
+from flexlab.report.sections import ReportContext
 
 
 def _v(x):
@@ -21,29 +20,33 @@ def _v(x):
         float("inf") if x == "inf" else str(x)
 
 
-def add_sections(rep: Report, result, fig: Callable[[str, object], bytes], *,
-                 first_section: int) -> None:
-    """Append the vibration sections, numbered from ``first_section``."""
-    r = result.results
-    vib = result.vibration
-    if vib is None or "modes" not in r:
+def add_sections(ctx: ReportContext, *, first_section: int) -> None:
+    """Append the vibration sections, numbered from ``first_section``.
+
+    The figures are drawn from the typed results of the run (``ctx.result``'s
+    ``repeated_free_oscillation``, ``modes``, ``frequency_analysis`` and
+    ``simulation_vs_experiment`` parts); the numbers come from ``ctx.results``.
+    """
+    r = ctx.results
+    if ctx.result is None or "modes" not in r:
         return
     n = first_section
     true = r["rig"].get("true_parameters", {})
-
-    # --- repeated free oscillations -----------------------------------------------------
     rf = r["repeated_free_oscillation"]
-    rep.heading(f"{n}. Repeated free oscillations (table B.1)")
-    if vib.repeated is None:
-        rep.paragraph(f"The repeated free oscillations could not be identified: {rf['error']}")
+    ctx.report.heading(f"{n}. Repeated free oscillations (table B.1)")
+    repeated = ctx.result.part("repeated_free_oscillation")
+    if repeated.repeated is None:
+        ctx.report.paragraph(f"The repeated free oscillations could not be identified: "
+                             f"{rf['error']}")
     else:
-        _table_b1(rep, rf, vib, fig, true)
-    _rest(rep, result, fig, n)
+        _table_b1(ctx, rf, repeated, true)
+    _rest(ctx, n)
 
 
-def _table_b1(rep: Report, rf, vib, fig, true) -> None:
-    f1 = rep.figure(fig(f"fig{rep.next_figure}_repeated_free_oscillations",
-                        repeated_free_oscillation_figure(vib.free_runs, vib.repeated)),
+def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
+    rep = ctx.report
+    f1 = ctx.figure("repeated_free_oscillations",
+                    repeated_free_oscillation_figure(repeated.runs, repeated.repeated),
                     caption="The link perturbed at the tip, around the middle and near the base "
                     "with the servo held; triangles mark the peaks used.",
                     alt="three free oscillations")
@@ -72,9 +75,11 @@ def _table_b1(rep: Report, rf, vib, fig, true) -> None:
     rep.paragraph(text)
 
 
-def _rest(rep: Report, result, fig, n: int) -> None:
-    r = result.results
-    vib = result.vibration
+def _rest(ctx: ReportContext, n: int) -> None:
+    rep, r = ctx.report, ctx.results
+    modes = ctx.result.part("modes")
+    frequency = ctx.result.part("frequency_analysis")
+    simulations = ctx.result.part("simulation_vs_experiment")
     # --- beam theory and chirp -------------------------------------------------------------
     m = r["modes"]
     th = m["beam_theory"]
@@ -90,8 +95,8 @@ def _rest(rep: Report, result, fig, n: int) -> None:
         + ", ".join(f"{w:.2f}" for w in th["natural_frequencies_rad_s"]) + " rad/s ("
         + ", ".join(f"{f:.2f}" for f in th["natural_frequencies_Hz"]) + " Hz).")
     ch = m["chirp"]
-    f2 = rep.figure(fig(f"fig{rep.next_figure}_chirp_spectrum", spectrum_figure(
-        vib.chirp.spectrum, vib.chirp.peaks, theory_Hz=th["natural_frequencies_Hz"][:2])),
+    f2 = ctx.figure("chirp_spectrum", spectrum_figure(
+        modes.chirp.spectrum, modes.chirp.peaks, theory_Hz=th["natural_frequencies_Hz"][:2]),
         caption=f"Chirp voltage of {ch['amplitude_V']:g} V from {ch['start_Hz']:g} Hz rising "
         f"linearly to {ch['stop_Hz']:g} Hz over {ch['duration_s']:g} s, hub free. Largest |α| "
         f"{ch['max_abs_alpha_deg']:.1f} deg (limit 25 deg). Spectrum P1 = 2|FFT(α)|/N as in the "
@@ -128,8 +133,8 @@ def _rest(rep: Report, result, fig, n: int) -> None:
     # --- mode shapes --------------------------------------------------------------------------
     n += 1
     rep.heading(f"{n}. Mode shapes (table B.2)")
-    if vib.shapes:
-        f3 = rep.figure(fig(f"fig{rep.next_figure}_mode_shapes", mode_shape_figure(vib.shapes)),
+    if modes.shapes:
+        f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
                         caption="Theoretical shape (eq. 1.25) and the virtual rig's deflection "
                         "while a sine voltage drives the hub at the chirp's peaks (the twin "
                         "reports its modal coordinates; shapes fitted over the last 3 s, "
@@ -138,7 +143,7 @@ def _rest(rep: Report, result, fig, n: int) -> None:
                  _v(b["measured_x_over_L"])] for b in m["table_B2"]]
         counts = "; ".join(f"mode {s.mode}: {len(s.theory_nodes)} node(s) in theory, "
                            f"{len(s.seen_nodes)} seen, {len(s.measured_nodes)} relative to the "
-                           "hub" for s in vib.shapes)
+                           "hub" for s in modes.shapes)
         rep.table(["mode", "node number", "location x/L (theory)",
                    "location x/L (rig, as seen)", "location x/L (rig, relative to the hub)"],
                   rows, caption=f"Table B.2: node locations (Figure {f3}); {counts}")
@@ -161,13 +166,11 @@ def _rest(rep: Report, result, fig, n: int) -> None:
     fa = r["frequency_analysis"]
     n += 1
     rep.heading(f"{n}. Bandwidth and stability margins")
-    f4 = rep.figure(fig(f"fig{rep.next_figure}_bode_closed_loop",
-                        bode_figure(vib.frequency, which="closed")),
+    f4 = ctx.figure("bode_closed_loop", bode_figure(frequency, which="closed"),
                     caption="Closed loop from θ_d to θ with u = K (x_d - x), full- and "
                     "partial-state feedback, on the design model; dotted: the -3 dB bandwidth.",
                     alt="closed-loop Bode plot")
-    f5 = rep.figure(fig(f"fig{rep.next_figure}_bode_loop", bode_figure(vib.frequency,
-                                                                       which="loop")),
+    f5 = ctx.figure("bode_loop", bode_figure(frequency, which="loop"),
                     caption="The loop broken at the plant input, L(s) = K (sI - A)^-1 B; dots: "
                     "gain crossovers.", alt="loop Bode plot")
     rows = []
@@ -195,10 +198,10 @@ def _rest(rep: Report, result, fig, n: int) -> None:
     nums = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
         s = sv[key]
-        nums.append(rep.figure(fig(f"fig{rep.next_figure}_sim_vs_rig_{key}", overlay_figure(
-            [("simulation", vib.simulations[key], "#2ca02c"),
-             ("rig", result.runs[key], "#1f77b4")],
-            title=f"{title.capitalize()} feedback: simulation and rig")),
+        nums.append(ctx.figure(f"sim_vs_rig_{key}", overlay_figure(
+            [("simulation", simulations[key].simulated, "#2ca02c"),
+             ("rig", ctx.runs[key], "#1f77b4")],
+            title=f"{title.capitalize()} feedback: simulation and rig"),
             caption=f"{title.capitalize()} feedback: the simulation starts from the state "
             f"averaged over the first samples of the measured run (θ = "
             f"{math.degrees(s['initial_state'][0]):.3f} deg, α = "

@@ -8,13 +8,13 @@ An existing folder is replaced only if it is empty or an earlier flexlab output
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from flexlab.errors import DataError
+from flexlab.jsonio import dumps
 
 
 def check_output_folder(out: str | os.PathLike) -> None:
@@ -27,7 +27,7 @@ def check_output_folder(out: str | os.PathLike) -> None:
                         "choose another --out (nothing was written)")
 
 
-def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> dict[str, Path]:
+def write_lab_outputs(result, out_dir: str | os.PathLike) -> dict[str, Path]:
     """Write the outputs of a lab run to ``out_dir``.
 
     Parameters
@@ -36,8 +36,6 @@ def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> 
         What :func:`run_lab` returned.
     out_dir : path
         Target folder.
-    lab_title : str
-        Title used in the report.
 
     Returns
     -------
@@ -56,9 +54,9 @@ def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> 
         for name, run in result.runs.items():
             run.to_csv(tmp / "data" / f"{name}.csv")
             run.to_mat(tmp / "data" / f"{name}.mat")
-        report = build_report(result, lab_title=lab_title, figures_dir=tmp / "figures")
+        report = build_report(result, figures_dir=tmp / "figures")
         (tmp / "report.html").write_text(report.to_html(), encoding="utf-8")
-        (tmp / "results.json").write_text(json.dumps(result.results, indent=2) + "\n",
+        (tmp / "results.json").write_text(dumps(result.to_dict(), indent=2) + "\n",
                                           encoding="utf-8")
         _swap_into_place(tmp, out)
     except BaseException:

@@ -1,6 +1,6 @@
 """The report of the Rotary Flexible Joint lab, with the workbook's Tables 1 and 2.
 
-The tracking figures are the link lab's; their "link angle" panel shows the arm's
+The tracking figures are the link lab's, with the deflection panel labelled for the arm's
 deflection across the joint.
 """
 
@@ -11,16 +11,18 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flexlab.plotting.figures import (
-    Trace,
-    overlay_figure,
-    save_png,
-    stacked_figure,
-    tracking_figure,
-    validation_figure,
+from flexlab.plotting.figures import Trace, overlay_figure, stacked_figure, tracking_figure
+from flexlab.report.html import Report
+from flexlab.report.rotary_flexible_link import STAGE_TITLES
+from flexlab.report.sections import (
+    ReportContext,
+    parameters_table,
+    rig_note,
+    spec_check_table,
+    summary_table,
+    tracking_figures,
+    validation_section,
 )
-from flexlab.report.html import Report, pass_fail
-from flexlab.report.rotary_flexible_link import _STAGE_TITLES
 from flexlab.report.text import matrix_text as _matrix
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
@@ -71,69 +73,45 @@ def spectrum_figure(ident, *, true_frequency_Hz: float | None = None) -> Figure:
     return fig
 
 
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
-    r = result.results
-    rep = Report(f"{lab_title} lab report")
-    rig = r["rig"]
-    true = rig.get("true_parameters", {})
+def identification_section(ctx: ReportContext) -> None:
+    """Sec. 2: the sine sweep, its power spectrum and ``Ks`` from the peak."""
+    r, rep = ctx.results, ctx.report
     ident = r["identification"]
-    used, nominal = r["parameters"]["used"], r["parameters"]["nominal"]
-
-    def fig(name: str, figure) -> bytes:
-        return save_png(figure, figures_dir / f"{name}.png")
-
-    rep.paragraph(
-        f"Rig: {rig.get('kind', 'unknown')}"
-        + (f" (seed {rig.get('seed')})" if "seed" in rig else "")
-        + f"; sample time {rig.get('sample_time_s', 0) * 1000:.1f} ms. Angles in degrees; "
-        "computations in radians. α is the arm's deflection across the spring joint (the "
-        "tables and figures shared with the link lab call it the link angle).")
-    rep.heading("Summary")
-    rows = [[_STAGE_TITLES[st]] + [pass_fail(v["pass"]) for v in r[st]["specs"].values()]
-            for st in ("simulation", "full_state", "partial_state")]
-    rep.table(["experiment", *[v["label"] for v in r["simulation"]["specs"].values()]], rows,
-              caption="Specifications met (workbook 001 sec. 3.1)", raw_cells=True)
-
-    rep.heading("1. Parameters")
-    units = {rec.name: rec.unit for rec in result.parameters.records.values()}
-    rep.table(["name", "nominal", "used in the model", "unit", "source"],
-              [[k, nominal[k], used[k], units.get(k, ""), r["parameters"]["sources"][k]]
-               for k in used], caption="Design-model parameters (SI units)")
-    rep.paragraph("Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab "
-                  "question 8). Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary "
-                  "Flexible Joint workbook, sec. 2.3.1; [RFJ-UM] ROTFLEX user manual.")
-
+    true = r["rig"].get("true_parameters", {})
     rep.heading("2. Finding the stiffness (sine sweep and power spectrum)")
     sw = ident["sweep"]
-    n1 = rep.figure(fig("fig1_sine_sweep", sweep_figure(result.runs["sine_sweep"])),
+    n1 = ctx.figure("sine_sweep", sweep_figure(ctx.runs["sine_sweep"]),
                     caption=f"The servo tracks a {sw['amplitude_deg']:g} deg sine sweep from "
                     f"{sw['start_Hz']:g} to {sw['stop_Hz']:g} Hz over {sw['duration_s']:g} s "
                     "(PD loop on θ); the arm swings most where the sweep crosses its natural "
                     "frequency.", alt="sine sweep")
-    n2 = rep.figure(fig("fig2_power_spectrum", spectrum_figure(
-        result.identification, true_frequency_Hz=true.get("natural_frequency_Hz"))),
+    n2 = ctx.figure("power_spectrum", spectrum_figure(
+        ctx.result.part("identification").result,
+        true_frequency_Hz=true.get("natural_frequency_Hz")),
         caption=f"Power spectrum of α from Figure {n1} (power-of-two FFT length, single-sided, "
         "workbook sec. 2.1.6), with the highest peak marked.", alt="power spectrum")
-    id_rows = [["FFT length (samples in the record)",
-                f"{ident['n_fft']} ({ident['n_samples']})", ""],
-               ["frequency resolution", ident["resolution_Hz"], "Hz"],
-               ["peak / median power in the band", ident["peak_to_median"], "-"],
-               ["natural frequency f_n", ident["natural_frequency_Hz"], "Hz"],
-               ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
-               ["arm inertia Jarm", ident["inertia_kg_m2"], "kg m^2"],
-               ["stiffness Ks = Jarm ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"]]
+    rows = [["FFT length (samples in the record)", f"{ident['n_fft']} ({ident['n_samples']})", ""],
+            ["frequency resolution", ident["resolution_Hz"], "Hz"],
+            ["peak / median power in the band", ident["peak_to_median"], "-"],
+            ["natural frequency f_n", ident["natural_frequency_Hz"], "Hz"],
+            ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
+            ["arm inertia Jarm", ident["inertia_kg_m2"], "kg m^2"],
+            ["stiffness Ks = Jarm ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"]]
     if "Ks" in true:
-        id_rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
-                    ["identification error in Ks",
-                     100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
-    rep.table(["quantity", "value", "unit"], id_rows,
+        rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
+                 ["identification error in Ks",
+                  100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
+    rep.table(["quantity", "value", "unit"], rows,
               caption=f"Identification from the spectrum of Figure {n2}")
     rep.table(["peak", "frequency (Hz)", "frequency (rad/s)", "power (rad²)"],
               [[i + 1, p["frequency_Hz"], p["frequency_rad_s"], p["power"]]
                for i, p in enumerate(ident["peaks"])], caption="Highest peaks of the spectrum")
 
-    model = r["model"]
+
+def model_section(ctx: ReportContext) -> None:
+    """Sec. 3: the lumped model (workbook Table 1)."""
+    r, rep = ctx.results, ctx.report
+    model, ident, used = r["model"], r["identification"], r["parameters"]["used"]
     rep.heading("3. Linear model")
     rep.paragraph("States x = [θ, α, θ̇, α̇], input Vm (V), outputs θ and α; T = ½ Jeq θ̇² + "
                   "½ Jarm (θ̇ + α̇)², V = ½ Ks α², motor torque of workbook 001 eq. 2.8.")
@@ -146,38 +124,24 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     rep.paragraph(f"The open-loop system is {model['stability']}; the controllability matrix has "
                   f"rank {model['controllability_rank']} of 4.")
 
-    rep.heading("4. Model validation")
-    val = r["validation"]
-    for name in ("step", "pulse"):
-        rep.figure(fig(f"fig{rep.next_figure}_validation_{name}", validation_figure(
-            result.runs[f"validation_{name}"],
-            title=f"Open-loop {name} of {val[name]['input_V']:g} V: rig and model",
-            alpha_label=ARM_LABEL)),
-            caption=f"Voltage {name} into the rig and the model. Fit: θ "
-            f"{val[name]['fit_percent_theta']:.1f} %, α {val[name]['fit_percent_alpha']:.1f} %.",
-            alt=f"validation {name}")
-    rep.paragraph("Differences come from the rig's Coulomb friction on the load gear and the "
-                  "arm, a servo damping that differs from the catalog Beq"
-                  + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true
-                     else "") + ", the springs' geometric nonlinearity and encoder "
-                  "quantization.")
 
-    d = r["design"]
+def placement_section(ctx: ReportContext) -> None:
+    """Sec. 5: the companion-form pole placement, step by step."""
+    d, rep = ctx.results["design"], ctx.report
     rep.heading("5. Pole placement (companion form)")
     rep.paragraph("Convention: T = [B, AB, A²B, A³B]; Ā, B̄ the companion matrices of "
                   "det(sI - A); Tc = T̄ their controllability matrix; W = Tc T⁻¹ (x̄ = W x); "
                   "Kc = K̄ = desired minus open-loop coefficients; K = Kc W; u = K (x_d - x). "
                   f"The gain agrees with scipy.signal.place_poles to "
                   f"{d['reference_relative_difference']:.1e} (relative).")
-    poly = lambda c: " + ".join(f"{v:.6g} s^{len(c) - 1 - i}" for i, v in enumerate(c))  # noqa: E731
     spec = d["specification"]
     rep.table(["description", "symbol", "value"], [
         ["specification", "ζ, ω_n, p3, p4",
          f"{spec['zeta']:g}, {spec['wn_rad_s']:g} rad/s, "
          f"{', '.join(f'{p:g}' for p in spec['extra_poles'])}"],
         ["desired poles", "DP", _poles(d["desired_poles"])],
-        ["desired characteristic polynomial", "", poly(d["characteristic_polynomial"])],
-        ["open-loop characteristic polynomial", "", poly(d["open_loop_polynomial"])],
+        ["desired characteristic polynomial", "", _polynomial(d["characteristic_polynomial"])],
+        ["open-loop characteristic polynomial", "", _polynomial(d["open_loop_polynomial"])],
         ["controllability matrix", "T", f"<pre>{_matrix(d['T'])}</pre>"],
         ["companion matrices", "Ā", f"<pre>{_matrix(d['A_companion'])}</pre>"],
         ["", "B̄", f"<pre>{_matrix(np.reshape(d['B_companion'], (-1, 1)))}</pre>"],
@@ -188,69 +152,104 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
         ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"])],
     ], caption="Pole-placement steps (workbook sec. 3.2.3-3.2.5)", raw_cells=True)
 
-    rep.heading("6. Closed-loop tracking")
-    lim_a = r["simulation"]["specs"]["link_deflection"]["limit"]
+
+def _polynomial(c) -> str:
+    return " + ".join(f"{v:.6g} s^{len(c) - 1 - i}" for i, v in enumerate(c))
+
+
+def tracking_section(ctx: ReportContext) -> None:
+    """Sec. 6: the tracking stages, the spec checks, full against partial, Table 2."""
+    r = ctx.results
+    lim_a = r["simulation"]["specs"]["deflection"]["limit"]
     lim_v = r["simulation"]["specs"]["voltage"]["limit"]
     amp = r["config"]["amplitude_deg"]
-    for st in ("simulation", "full_state", "partial_state"):
-        s = r[st]
-        ok = isinstance(s["settling_time_s"], float)
-        rep.figure(fig(f"fig{rep.next_figure}_{st}", tracking_figure(
-            result.runs[st], title=_STAGE_TITLES[st], deflection_limit_deg=lim_a,
-            voltage_limit_V=lim_v, alpha_label=ARM_LABEL)),
-            caption=(f"{_STAGE_TITLES[st]}: tracking the +-{amp:g} deg square wave; ts "
-                     f"{s['settling_time_s']:.3f} s, PO {s['overshoot_percent']:.2f} %, |α|max "
-                     f"{s['max_abs_link_deflection_deg']:.2f} deg, |Vm|max "
-                     f"{s['max_abs_voltage_V']:.2f} V.") if ok else
-            f"{_STAGE_TITLES[st]}: {s.get('stop_reason')}", alt=st)
-    rows = [[_STAGE_TITLES[st], v["label"], f"<= {v['limit']:g} {v['unit']}", _num(v["value"]),
-             pass_fail(v["pass"])] for st in ("simulation", "full_state", "partial_state")
-            for v in r[st]["specs"].values()]
-    rep.table(["experiment", "specification", "limit", "value", "verdict"], rows,
-              caption=f"Specification checks ({r['simulation']['settling_band_percent']:g} % "
-              f"settling band; {r['simulation']['metrics_rule']})", raw_cells=True)
-    rep.figure(fig(f"fig{rep.next_figure}_full_vs_partial", overlay_figure(
-        [("full-state", result.runs["full_state"], "#1f77b4"),
-         ("partial-state", result.runs["partial_state"], "#ff7f0e")],
+    ctx.report.heading("6. Closed-loop tracking")
+    tracking_figures(
+        ctx, STAGE_TITLES,
+        lambda run, title: tracking_figure(run, title=title, deflection_limit_deg=lim_a,
+                                           voltage_limit_V=lim_v, alpha_label=ARM_LABEL),
+        lambda s: (f"tracking the +-{amp:g} deg square wave; ts {s['settling_time_s']:.3f} s, "
+                   f"PO {s['overshoot_percent']:.2f} %, |α|max "
+                   f"{s['max_abs_deflection_deg']:.2f} deg, |Vm|max "
+                   f"{s['max_abs_voltage_V']:.2f} V."))
+    spec_check_table(ctx, STAGE_TITLES)
+    ctx.figure("full_vs_partial", overlay_figure(
+        [("full-state", ctx.runs["full_state"], "#1f77b4"),
+         ("partial-state", ctx.runs["partial_state"], "#ff7f0e")],
         title="Full- and partial-state feedback on the rig", deflection_limit_deg=lim_a,
-        alpha_label=ARM_LABEL)),
+        alpha_label=ARM_LABEL),
         caption="The placed gain with all four states, and with the α and α̇ gains set to "
         "zero: without them nothing damps the arm's swing.", alt="full against partial")
-    k_text = f"[{', '.join(f'{v:.4g}' for v in d['K'])}]"
+    _table2(ctx)
+
+
+def _table2(ctx: ReportContext) -> None:
+    r, d = ctx.results, ctx.results["design"]
     t2 = [["<b>Pre-lab</b>", "", "", ""],
           ["desired poles", "DP", _poles(d["desired_poles"]), "rad/s"],
           ["companion gain", "Kc", f"[{', '.join(f'{v:.4g}' for v in d['Kc'])}]", ""],
           ["<b>Control design</b>", "", "", ""],
           ["transformation matrix", "W", f"<pre>{_matrix(d['W'])}</pre>", ""],
-          ["control gain", "K", k_text, ""],
+          ["control gain", "K", f"[{', '.join(f'{v:.4g}' for v in d['K'])}]", ""],
           ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"]), "rad/s"]]
-    for title, st in (("Simulation", "simulation"), ("Implementation (rig, full state)",
-                                                     "full_state"),
+    for title, st in (("Simulation", "simulation"),
+                      ("Implementation (rig, full state)", "full_state"),
                       ("Implementation (rig, partial state)", "partial_state")):
         s = r[st]
         t2 += [[f"<b>{title}</b>", "", "", ""],
                ["settling time", "ts", _num(s["settling_time_s"]), "s"],
                ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
-               ["maximum deflection", "|α|max", _num(s["max_abs_link_deflection_deg"]), "deg"],
+               ["maximum deflection", "|α|max", _num(s["max_abs_deflection_deg"]), "deg"],
                ["maximum voltage", "|Vm|max", _num(s["max_abs_voltage_V"]), "V"]]
-    rep.table(["description", "symbol", "value", "unit"], t2,
-              caption="Workbook Table 2: control results", raw_cells=True)
+    ctx.report.table(["description", "symbol", "value", "unit"], t2,
+                     caption="Workbook Table 2: control results", raw_cells=True)
 
-    ve = r.get("velocity_estimation")
-    if ve:
-        rep.heading("7. High-gain observer against the filtered derivative")
-        rows = [[label, _num(e["settling_time_s"]), _num(e["overshoot_percent"]),
-                 _num(e["max_abs_link_deflection_deg"]), _num(e["max_abs_voltage_V"]),
-                 _num(e["voltage_ripple_rms_V"])]
-                for label, e in (("high-gain observer (2nd order)", ve["observer"]),
-                                 ("filtered derivative (1st order)", ve["filtered_derivative"]))]
-        rep.table(["velocity estimate", "ts (s)", "PO (%)", "|α|max (deg)", "|Vm|max (V)",
-                   "Vm ripple RMS (V)"], rows,
-                  caption=f"Full-state feedback on the rig with both estimators at the same "
-                  f"bandwidth ({', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); "
-                  f"ripple: {ve['ripple_rule']}")
-        rep.paragraph("Both estimators differentiate the encoder angles alike at low frequency, "
-                      "so the step metrics barely change; the observer's second-order roll-off "
-                      "passes less of the encoder's quantization steps to the motor voltage.",
-                      css_class="note")
-    return rep
+
+def velocity_section(ctx: ReportContext) -> None:
+    """Sec. 7: the high-gain observer against the filtered derivative."""
+    ve = ctx.results.get("velocity_estimation")
+    if not ve:
+        return
+    ctx.report.heading("7. High-gain observer against the filtered derivative")
+    rows = [[label, _num(e["settling_time_s"]), _num(e["overshoot_percent"]),
+             _num(e["max_abs_deflection_deg"]), _num(e["max_abs_voltage_V"]),
+             _num(e["voltage_ripple_rms_V"])]
+            for label, e in (("high-gain observer (2nd order)", ve["observer"]),
+                             ("filtered derivative (1st order)", ve["filtered_derivative"]))]
+    ctx.report.table(["velocity estimate", "ts (s)", "PO (%)", "|α|max (deg)", "|Vm|max (V)",
+                      "Vm ripple RMS (V)"], rows,
+                     caption=f"Full-state feedback on the rig with both estimators at the same "
+                     f"bandwidth ({', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); "
+                     f"ripple: {ve['ripple_rule']}")
+    ctx.report.paragraph("Both estimators differentiate the encoder angles alike at low "
+                         "frequency, so the step metrics barely change; the observer's "
+                         "second-order roll-off passes less of the encoder's quantization steps "
+                         "to the motor voltage.", css_class="note")
+
+
+def build(result, *, figures_dir: Path) -> Report:
+    """Assemble the report of a joint lab ``result`` and write its figures to ``figures_dir``."""
+    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
+                        Path(figures_dir), result)
+    true = ctx.results["rig"].get("true_parameters", {})
+    used = ctx.results["parameters"]["used"]
+    rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "
+             "across the spring joint.")
+    summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook 001 sec. 3.1)")
+    parameters_table(ctx, heading="1. Parameters", notes=(
+        "Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab question 8). "
+        "Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary Flexible Joint "
+        "workbook, sec. 2.3.1; [RFJ-UM] ROTFLEX user manual.",))
+    identification_section(ctx)
+    model_section(ctx)
+    validation_section(
+        ctx, heading="4. Model validation", alpha_label=ARM_LABEL,
+        reasons=["the rig's Coulomb friction on the load gear and the arm",
+                 "a servo damping that differs from the catalog Beq"
+                 + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true
+                    else ""),
+                 "the springs' geometric nonlinearity", "encoder quantization"])
+    placement_section(ctx)
+    tracking_section(ctx)
+    velocity_section(ctx)
+    return ctx.report

@@ -6,82 +6,46 @@ from pathlib import Path
 
 import numpy as np
 
-from flexlab.plotting.figures import (
-    free_oscillation_figure,
-    overlay_figure,
-    save_png,
-    tracking_figure,
-    validation_figure,
+from flexlab.plotting.figures import free_oscillation_figure, overlay_figure, tracking_figure
+from flexlab.report.html import Report
+from flexlab.report.link_vibration import add_sections
+from flexlab.report.sections import (
+    ReportContext,
+    method_notes,
+    parameters_table,
+    rig_note,
+    spec_check_table,
+    summary_table,
+    tracking_figures,
+    validation_section,
 )
-from flexlab.report.html import Report, pass_fail
-from flexlab.report.text import matrix_text as _matrix
-from flexlab.report.text import poles_text as _poles
+from flexlab.report.text import matrix_text, poles_text
 from flexlab.report.text import table_value as _num
 
-_STAGE_TITLES = {"simulation": "Simulation on the model",
-                 "full_state": "Rig, full-state feedback",
-                 "partial_state": "Rig, partial-state feedback"}
+#: The tracking stages of the rotary labs and their titles.
+STAGE_TITLES = {"simulation": "Simulation on the model",
+                "full_state": "Rig, full-state feedback",
+                "partial_state": "Rig, partial-state feedback"}
+
+SOURCES = ("Sources: [SRV02-UM] SRV02 rotary servo user manual; [WB000] Quanser Rotary "
+           "Flexible Link workbook (student version), sec. 2.3.1; [LAB003] university "
+           "Rotary Flexible Link lab (beam geometry); [QCFG] Quanser lab configuration "
+           "scripts. See docs/parameters.md for where they disagree.")
 
 
-
-
-
-
-
-
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
-    r = result.results
-    rep = Report(f"{lab_title} lab report")
-    rig = r["rig"]
-    true = rig.get("true_parameters", {})
-    ident = r["identification"]
-    figs: dict[str, bytes] = {}
-
-    def fig(name: str, figure) -> bytes:
-        figs[name] = save_png(figure, figures_dir / f"{name}.png")
-        return figs[name]
-
-    # --- summary ---------------------------------------------------------------------
-    rep.paragraph(
-        f"Rig: {rig.get('kind', 'unknown')}"
-        + (f" (seed {rig.get('seed')})" if "seed" in rig else "")
-        + f"; sample time {rig.get('sample_time_s', 0) * 1000:.1f} ms. "
-        "All angles are shown in degrees; computations use radians.")
-    rows = []
-    for stage in ("simulation", "full_state", "partial_state"):
-        s = r[stage]
-        rows.append([_STAGE_TITLES[stage]] + [pass_fail(v["pass"]) for v in s["specs"].values()])
-    spec_labels = [v["label"] for v in r["simulation"]["specs"].values()]
-    rep.heading("Summary")
-    rep.table(["experiment", *spec_labels], rows, caption="Specifications met (workbook sec. 3.1)",
-              raw_cells=True)
-
-    # --- parameters ------------------------------------------------------------------
-    rep.heading("1. Parameters")
-    used = r["parameters"]["used"]
-    nominal = r["parameters"]["nominal"]
-    units = {rec.name: rec.unit for rec in result.parameters.records.values()}
-    prow = [[k, nominal[k], used[k], units.get(k, ""), r["parameters"]["sources"][k]]
-            for k in used]
-    rep.table(["name", "nominal", "used in the model", "unit", "source"], prow,
-              caption="Design-model parameters (SI units)")
-
-    rep.paragraph("Sources: [SRV02-UM] SRV02 rotary servo user manual; [WB000] Quanser Rotary "
-                  "Flexible Link workbook (student version), sec. 2.3.1; [LAB003] university "
-                  "Rotary Flexible Link lab (beam geometry); [QCFG] Quanser lab configuration "
-                  "scripts. See docs/parameters.md for where they disagree.")
-
-    # --- stiffness ----------------------------------------------------------------------
-    rep.heading("2. Finding the link stiffness (free oscillation)")
-    n_fig = rep.figure(fig("fig1_free_oscillation",
-                           free_oscillation_figure(result.runs["free_oscillation"],
-                                                   result.identification)),
+def identification_section(ctx: ReportContext) -> None:
+    """Sec. 2: the free oscillation, its peaks, and ``Ks``, ``Bl`` from them."""
+    r = ctx.results
+    ident, used = r["identification"], r["parameters"]["used"]
+    true = r["rig"].get("true_parameters", {})
+    ctx.report.heading("2. Finding the link stiffness (free oscillation)")
+    n_fig = ctx.figure("free_oscillation",
+                       free_oscillation_figure(ctx.runs["free_oscillation"], ident),
                        caption="Link angle measured by the strain gauge while the servo is held "
                        "and the link is bent and released. Triangles mark the positive peaks "
                        "used; the dotted line is the rest offset removed before measuring.",
                        alt="free oscillation of the link")
-    id_rows = [
+    rows = [
         ["peaks used (periods between them)", f"{len(ident['peak_times_s'])} "
          f"({ident['n_periods']})", ""],
         ["oscillation period T_osc", ident["period_s"], "s"],
@@ -94,64 +58,44 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
         ["damping Bl = 2 ζ ω_n Jl", ident["damping_Nms_per_rad"], "N m s/rad"],
     ]
     if "Ks" in true:
-        err = 100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1)
-        id_rows.append(["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"])
-        id_rows.append(["identification error in Ks", err, "%"])
-    rep.table(["quantity", "value", "unit"], id_rows,
-              caption=f"Identification from the record of Figure {n_fig}")
-    rep.paragraph(
+        rows.append(["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"])
+        rows.append(["identification error in Ks",
+                     100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"])
+    ctx.report.table(["quantity", "value", "unit"], rows,
+                     caption=f"Identification from the record of Figure {n_fig}")
+    ctx.report.paragraph(
         "The damping ratio uses ζ = 1/√(1 + (2π/δ)²), with the log decrement δ "
         "counted per period between the chosen peaks (n peaks span n - 1 periods). "
         + ("The identified Ks is used in the model; Bl is kept at 0 in the design model."
            if ident.get("used_in_model") else
            "Ks was set by the user, so the identified value is reported but not used."))
 
-    # --- model -------------------------------------------------------------------------
-    model = r["model"]
-    rep.heading("3. Linear model")
-    rep.paragraph("States x = [θ, α, θ̇, α̇], input Vm (V), outputs θ and α. From the "
-                  "Lagrangian with T = ½ Jeq θ̇² + ½ Jl (θ̇ + α̇)² and V = ½ Ks α², with the motor "
-                  "torque of "
-                  "workbook eq. 2.9.")
-    t1 = rep.table(["description", "symbol", "value", "unit"], [
+
+def model_section(ctx: ReportContext) -> None:
+    """Sec. 3: the lumped model, workbook Table 1, stability and controllability."""
+    r = ctx.results
+    model, ident, used = r["model"], r["identification"], r["parameters"]["used"]
+    ctx.report.heading("3. Linear model")
+    ctx.report.paragraph("States x = [θ, α, θ̇, α̇], input Vm (V), outputs θ and α. From the "
+                         "Lagrangian with T = ½ Jeq θ̇² + ½ Jl (θ̇ + α̇)² and V = ½ Ks α², with "
+                         "the motor torque of workbook eq. 2.9.")
+    t1 = ctx.report.table(["description", "symbol", "value", "unit"], [
         ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
         ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        ["state-space matrix", "A", f"<pre>{_matrix(model['A'])}</pre>", ""],
-        ["state-space matrix", "B", f"<pre>{_matrix(model['B'])}</pre>", ""],
-        ["state-space matrix", "C", f"<pre>{_matrix(model['C'])}</pre>", ""],
-        ["state-space matrix", "D", f"<pre>{_matrix(model['D'])}</pre>", ""],
-        ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
+        *[["state-space matrix", k, f"<pre>{matrix_text(model[k])}</pre>", ""] for k in "ABCD"],
+        ["open-loop poles", "OL", poles_text(model["open_loop_poles"]), "rad/s"],
     ], caption="Workbook Table 1: modelling results", raw_cells=True)
-    rep.paragraph(f"The open-loop system is {model['stability']} (one pole at the origin: the "
-                  "servo angle integrates its speed). The controllability matrix has rank "
-                  f"{model['controllability_rank']} of 4, so the model is "
-                  f"{'controllable' if model['controllable'] else 'not controllable'} "
-                  f"(Table {t1}).")
+    ctx.report.paragraph(
+        f"The open-loop system is {model['stability']} (one pole at the origin: the servo angle "
+        f"integrates its speed). The controllability matrix has rank "
+        f"{model['controllability_rank']} of 4, so the model is "
+        f"{'controllable' if model['controllable'] else 'not controllable'} (Table {t1}).")
 
-    # --- validation ------------------------------------------------------------------
-    rep.heading("4. Model validation")
-    val = r["validation"]
-    nums = []
-    for name in ("step", "pulse"):
-        nums.append(rep.figure(
-            fig(f"fig{rep.next_figure}_validation_{name}",
-                validation_figure(result.runs[f"validation_{name}"],
-                                  title=f"Open-loop {name} of {val[name]['input_V']:g} V: rig "
-                                  "and model",
-                                  alpha_offset=result.runs[f"validation_{name}"]
-                                  .meta.get("alpha_offset_rad", 0.0))),
-            caption=f"A {val[name]['input_V']:g} V voltage {name} applied to the rig and to the "
-            "model at the same time. Fit: θ "
-            f"{val[name]['fit_percent_theta']:.1f} %, α "
-            f"{val[name]['fit_percent_alpha']:.1f} %.",
-            alt=f"validation {name}"))
-    rep.paragraph("Before comparing, the measured α is referred to its mean over the rest "
-                  "period before the input starts (the strain gauge has an offset of a few "
-                  "tenths of a degree, as a real gauge module has before its offset is trimmed).")
-    rep.table(["experiment", "fit θ (%)", "fit α (%)"],
-              [[n, val[n]["fit_percent_theta"], val[n]["fit_percent_alpha"]]
-               for n in ("step", "pulse")],
-              caption="Fit = 100 (1 - |y - y_model| / |y - mean(y)|)")
+
+def validation_reasons(results) -> list[str]:
+    """Why the link's model and rig differ, with the twin's friction when known."""
+    true = results["rig"].get("true_parameters", {})
+    used = results["parameters"]["used"]
     reasons = ["the servo's friction is not purely viscous: the rig has Coulomb friction and a "
                "viscous coefficient that differs from the workbook's Beq",
                "the link is a continuous beam with higher bending modes, which the one-spring "
@@ -159,18 +103,18 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     if "Beq" in true:
         reasons[0] += (f" (the twin's true Beq is {true['Beq']:.4f} against {used['Beq']:.4f} in "
                        "the model)")
-    rep.paragraph("Why the model and the rig differ (Figures "
-                  f"{nums[0]}-{nums[1]}): " + "; ".join(reasons) + ".")
+    return reasons
 
-    # --- design -----------------------------------------------------------------------
-    d = r["design"]
-    rep.heading("5. LQR design")
+
+def design_section(ctx: ReportContext) -> None:
+    """Sec. 5: the LQR design and, when tuned, how the weights were found."""
+    d = ctx.results["design"]
+    ctx.report.heading("5. LQR design")
     q_text = ", ".join(f"{v:g}" for v in np.diag(d["Q"]))
     k_text = ", ".join(f"{k:.4g}" for k in d["K"])
-    rep.paragraph(f"Control law {d['control_law']}. Q = diag({q_text}), R = {d['R'][0][0]:g}. "
-                  f"K = [{k_text}]. Closed-loop poles: {_poles(d['closed_loop_poles'])}.")
-
-    weights = d.get("weights", {})
+    ctx.report.paragraph(f"Control law {d['control_law']}. Q = diag({q_text}), R = "
+                         f"{d['R'][0][0]:g}. K = [{k_text}]. Closed-loop poles: "
+                         f"{poles_text(d['closed_loop_poles'])}.")
     tuning = d.get("tuning")
     if tuning:
         worst = tuning.get("worst_case_over_family") or {}
@@ -178,107 +122,125 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
                 ["margin inside each limit", f"{100 * tuning.get('margin', 0):g} %"],
                 ["weight sets evaluated", tuning.get("candidates_evaluated", "")],
                 ["closed-loop runs simulated", tuning.get("simulated_runs", "")],
-                ["time taken", f"{tuning.get('elapsed_s', float('nan')):.2f} s"],
+                ["time taken", f"{_num(tuning.get('elapsed_s', 'nan')):.2f} s"
+                 if isinstance(tuning.get("elapsed_s"), float) else "n/a"],
                 ["plants the design must pass on", ", ".join(worst.get("plants", []))],
                 ["worst margin over those plants",
-                 f"{100 * worst.get('worst_margin', float('nan')):.1f} % "
-                 f"({worst.get('worst_plant', '')})"]]
-        rep.table(["tuning", "value"], rows,
-                  caption="Automatic tuning of the LQR weights in simulation (docs/tuning.md)")
-    rep.paragraph(f"How the weights were chosen: {weights.get('rule', 'given by the user')}.")
+                 f"{100 * worst['worst_margin']:.1f} % ({worst.get('worst_plant', '')})"
+                 if isinstance(worst.get("worst_margin"), float) else "n/a"]]
+        ctx.report.table(["tuning", "value"], rows,
+                         caption="Automatic tuning of the LQR weights in simulation "
+                         "(docs/tuning.md)")
+    ctx.report.paragraph(f"How the weights were chosen: "
+                         f"{d.get('weights', {}).get('rule', 'given by the user')}.")
 
-    # --- closed loop ------------------------------------------------------------------
-    rep.heading("6. Closed-loop tracking")
-    limit_defl = r["simulation"]["specs"]["link_deflection"]["limit"]
+
+def _stage_caption(s: dict) -> str:
+    return (f"tracking the +-30 deg square wave. Settling time {s['settling_time_s']:.3f} s, "
+            f"overshoot {s['overshoot_percent']:.2f} %, largest |α| "
+            f"{s['max_abs_deflection_deg']:.2f} deg, largest |Vm| {s['max_abs_voltage_V']:.2f} V.")
+
+
+def tracking_section(ctx: ReportContext) -> None:
+    """Sec. 6: the three tracking stages, the spec checks, comparisons and Table 2."""
+    r, rep = ctx.results, ctx.report
+    limit_defl = r["simulation"]["specs"]["deflection"]["limit"]
     limit_v = r["simulation"]["specs"]["voltage"]["limit"]
-    stage_fig = {}
-    for stage in ("simulation", "full_state", "partial_state"):
-        s = r[stage]
-        stage_fig[stage] = rep.figure(
-            fig(f"fig{rep.next_figure}_{stage}",
-                tracking_figure(result.runs[stage], title=_STAGE_TITLES[stage],
-                                deflection_limit_deg=limit_defl, voltage_limit_V=limit_v)),
-            caption=f"{_STAGE_TITLES[stage]}: tracking the +-30 deg square wave. Settling "
-            f"time {s['settling_time_s']:.3f} s, overshoot {s['overshoot_percent']:.2f} %, "
-            f"largest |α| {s['max_abs_link_deflection_deg']:.2f} deg, largest |Vm| "
-            f"{s['max_abs_voltage_V']:.2f} V." if isinstance(s["settling_time_s"], float) else
-            f"{_STAGE_TITLES[stage]}: {s.get('stop_reason')}", alt=stage)
-    spec_rows = []
-    for stage in ("simulation", "full_state", "partial_state"):
-        for v in r[stage]["specs"].values():
-            spec_rows.append([_STAGE_TITLES[stage], v["label"], f"<= {v['limit']:g} {v['unit']}",
-                              _num(v["value"]), pass_fail(v["pass"])])
-    rep.table(["experiment", "specification", "limit", "value", "verdict"], spec_rows,
-              caption=f"Specification checks ({r['simulation']['settling_band_percent']:g} % "
-              f"settling band; {r['simulation']['metrics_rule']})", raw_cells=True)
-
-    cmp1 = rep.figure(fig(f"fig{rep.next_figure}_simulation_vs_rig", overlay_figure(
-        [("simulation", result.runs["simulation"], "#2ca02c"),
-         ("rig, full-state", result.runs["full_state"], "#1f77b4")],
-        title="Simulated and measured closed-loop response", deflection_limit_deg=limit_defl)),
+    rep.heading("6. Closed-loop tracking")
+    tracking_figures(ctx, STAGE_TITLES,
+                     lambda run, title: tracking_figure(run, title=title,
+                                                        deflection_limit_deg=limit_defl,
+                                                        voltage_limit_V=limit_v),
+                     _stage_caption)
+    spec_check_table(ctx, STAGE_TITLES)
+    cmp1 = ctx.figure("simulation_vs_rig", overlay_figure(
+        [("simulation", ctx.runs["simulation"], "#2ca02c"),
+         ("rig, full-state", ctx.runs["full_state"], "#1f77b4")],
+        title="Simulated and measured closed-loop response", deflection_limit_deg=limit_defl),
         caption="Simulation on the design model against the rig with the same gain.",
         alt="simulation against rig")
-    cmp2 = rep.figure(fig(f"fig{rep.next_figure}_full_vs_partial", overlay_figure(
-        [("full-state", result.runs["full_state"], "#1f77b4"),
-         ("partial-state", result.runs["partial_state"], "#ff7f0e")],
-        title="Full- and partial-state feedback on the rig", deflection_limit_deg=limit_defl)),
+    cmp2 = ctx.figure("full_vs_partial", overlay_figure(
+        [("full-state", ctx.runs["full_state"], "#1f77b4"),
+         ("partial-state", ctx.runs["partial_state"], "#ff7f0e")],
+        title="Full- and partial-state feedback on the rig", deflection_limit_deg=limit_defl),
         caption="The same LQR gain with all four states fed back, and with the link angle and "
         "rate gains set to zero.", alt="full against partial")
     sim, full, part = r["simulation"], r["full_state"], r["partial_state"]
+    key = "max_abs_deflection_deg"
     rep.paragraph(
         f"Simulation and rig (Figure {cmp1}): settling {sim['settling_time_s']:.3f} s simulated "
         f"against {full['settling_time_s']:.3f} s measured; overshoot "
         f"{sim['overshoot_percent']:.2f} % against {full['overshoot_percent']:.2f} %; largest "
-        f"link deflection {sim['max_abs_link_deflection_deg']:.2f} deg against "
-        f"{full['max_abs_link_deflection_deg']:.2f} deg. The rig's extra friction and the "
-        "unmodelled bending modes account for the difference."
+        f"link deflection {sim[key]:.2f} deg against {full[key]:.2f} deg. The rig's extra "
+        "friction and the unmodelled bending modes account for the difference."
         if all(isinstance(x["settling_time_s"], float) for x in (sim, full)) else
         "The simulation or the rig run did not complete; see the figures.")
-    if all(isinstance(x["max_abs_link_deflection_deg"], float) for x in (full, part)):
-        ratio = part["max_abs_link_deflection_deg"] / max(full["max_abs_link_deflection_deg"],
-                                                           1e-9)
+    if all(isinstance(x[key], float) for x in (full, part)):
+        ratio = part[key] / max(full[key], 1e-9)
         rep.paragraph(
-            f"Full against partial-state feedback (Figure {cmp2}): without the α and "
-            f"α̇ feedback the link deflects up to {part['max_abs_link_deflection_deg']:.2f}"
-            f" deg, {ratio:.1f} times the {full['max_abs_link_deflection_deg']:.2f} deg of "
-            "full-state feedback, and it keeps ringing after each step: the controller no "
-            "longer sees the link, so nothing damps its vibration except the link's own small "
-            "damping.")
+            f"Full against partial-state feedback (Figure {cmp2}): without the α and α̇ "
+            f"feedback the link deflects up to {part[key]:.2f} deg, {ratio:.1f} times the "
+            f"{full[key]:.2f} deg of full-state feedback, and it keeps ringing after each step: "
+            "the controller no longer sees the link, so nothing damps its vibration except the "
+            "link's own small damping.")
+    _table2(ctx)
 
-    t2_rows = []
-    for title, stage in (("LQR simulation", "simulation"), ("LQR implementation (rig)",
-                                                            "full_state")):
+
+def _table2(ctx: ReportContext) -> None:
+    r, d = ctx.results, ctx.results["design"]
+    q_text = ", ".join(f"{v:g}" for v in np.diag(d["Q"]))
+    k_text = ", ".join(f"{k:.4g}" for k in d["K"])
+    rows = []
+    for title, stage in (("LQR simulation", "simulation"),
+                         ("LQR implementation (rig)", "full_state")):
         s = r[stage]
-        t2_rows += [[f"<b>{title}</b>", "", "", ""],
-                    ["LQR weighting matrix", "Q", f"diag({q_text})", ""],
-                    ["", "R", f"{d['R'][0][0]:g}", ""],
-                    ["LQR gain", "K", f"[{k_text}]", ""],
-                    ["settling time", "ts", _num(s["settling_time_s"]), "s"],
-                    ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
-                    ["maximum deflection", "|α|max", _num(s["max_abs_link_deflection_deg"]),
-                     "deg"]]
-    rep.table(["description", "symbol", "value", "unit"], t2_rows,
-              caption="Workbook Table 2: control results", raw_cells=True)
+        rows += [[f"<b>{title}</b>", "", "", ""],
+                 ["LQR weighting matrix", "Q", f"diag({q_text})", ""],
+                 ["", "R", f"{d['R'][0][0]:g}", ""],
+                 ["LQR gain", "K", f"[{k_text}]", ""],
+                 ["settling time", "ts", _num(s["settling_time_s"]), "s"],
+                 ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
+                 ["maximum deflection", "|α|max", _num(s["max_abs_deflection_deg"]), "deg"]]
+    ctx.report.table(["description", "symbol", "value", "unit"], rows,
+                     caption="Workbook Table 2: control results", raw_cells=True)
 
-    cut = r["config"]["derivative_cutoff_rad_s"]
-    rep.heading("7. Method notes")
-    rep.paragraph(
+
+def notes_text(results) -> str:
+    """How the link lab's numbers are measured (the method notes)."""
+    cut = results["config"]["derivative_cutoff_rad_s"]
+    band = results["simulation"]["settling_band_percent"]
+    return (
         "Step metrics are measured for each step of the square wave against the commanded "
         "level, also for steps that start from -30 deg: settling time is the last exit from "
-        f"the {sim['settling_band_percent']:g} % band around the target, measured from the "
-        "switching instant of the square wave (before the rate limiter); overshoot is the "
-        "excursion past the target as a percentage of the step size. The voltage is the "
-        "controller's demand before the +-10 V clip, so a design that would saturate fails. "
-        "Velocities are obtained on the rig and in simulation by the same filtered "
-        f"differentiation of the measured angles (cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ "
-        f"{cut[1]:.0f} rad/s). The α̇ filter is kept low because the strain gauge sees the "
-        "second bending mode strongly, and feeding it back at high bandwidth destabilizes that "
-        "mode. The link angle is zeroed on its first reading of each run. The short voltage "
-        "bursts on the rig are single encoder counts (0.088 deg) differentiated by the θ̇ "
-        "filter.", css_class="note")
+        f"the {band:g} % band around the target, measured from the switching instant of the "
+        "square wave (before the rate limiter); overshoot is the excursion past the target as "
+        "a percentage of the step size. The voltage is the controller's demand before the "
+        "+-10 V clip, so a design that would saturate fails. Velocities are obtained on the rig "
+        "and in simulation by the same filtered differentiation of the measured angles "
+        f"(cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ {cut[1]:.0f} rad/s). The α̇ filter is kept low "
+        "because the strain gauge sees the second bending mode strongly, and feeding it back at "
+        "high bandwidth destabilizes that mode. The link angle is zeroed on its first reading "
+        "of each run. The short voltage bursts on the rig are single encoder counts (0.088 deg) "
+        "differentiated by the θ̇ filter.")
 
-    # --- vibration analysis of lab 003 (sections 8-12) ------------------------------------
-    from flexlab.report.link_vibration import add_sections
 
-    add_sections(rep, result, fig, first_section=8)
-    return rep
+def build(result, *, figures_dir: Path) -> Report:
+    """Assemble the report of a link lab ``result`` and write its figures to ``figures_dir``."""
+    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
+                        Path(figures_dir), result)
+    rig_note(ctx, "All angles are shown in degrees; computations use radians.")
+    summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook sec. 3.1)")
+    parameters_table(ctx, heading="1. Parameters", notes=(SOURCES,))
+    identification_section(ctx)
+    model_section(ctx)
+    validation_section(
+        ctx, heading="4. Model validation", alpha_label="link angle α (deg)",
+        reasons=validation_reasons(ctx.results),
+        offset_note="Before comparing, the measured α is referred to its mean over the rest "
+        "period before the input starts (the strain gauge has an offset of a few tenths of a "
+        "degree, as a real gauge module has before its offset is trimmed).")
+    design_section(ctx)
+    tracking_section(ctx)
+    method_notes(ctx, "7. Method notes", notes_text(ctx.results))
+    add_sections(ctx, first_section=8)  # the vibration analysis of lab 003 (sections 8-12)
+    return ctx.report

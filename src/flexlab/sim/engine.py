@@ -1,6 +1,6 @@
 """A fast closed-loop engine: many exact-ZOH state-feedback runs stepped together.
 
-The engine simulates what :func:`flexlab.labs.common.run_tracking` does on a
+The engine simulates what :func:`flexlab.tracking.run_tracking` does on a
 :class:`~flexlab.rigs.model_rig.LinearModelRig`, sample for sample:
 
 * the plant is the exact zero-order-hold discretization of a
@@ -152,12 +152,23 @@ class BatchResult:
         """``(plants, gains)``."""
         return self.settling_time_s.shape
 
-    def spec_values(self) -> dict[str, np.ndarray]:
-        """The values the lab specifications check (deflection in degrees)."""
+    def spec_values(self, setup=None) -> dict[str, np.ndarray]:
+        """The values a tracking setup's specifications check (display units).
+
+        ``setup`` (a :class:`~flexlab.tracking.TrackingSetup`) names the deflection and
+        the position with their units; without it the deflection is an angle in degrees.
+        """
+        if setup is None:
+            defl_key, defl_scale, err_key, err_scale = ("max_abs_deflection_deg", DEG_PER_RAD,
+                                                        "steady_state_error_deg", DEG_PER_RAD)
+        else:
+            defl_key, defl_scale = setup.deflection_key, setup.deflection.scale
+            err_key, err_scale = setup.error_key, setup.position.scale
         return {"settling_time_s": self.settling_time_s,
                 "overshoot_percent": self.overshoot_percent,
-                "max_abs_link_deflection_deg": self.max_abs_deflection * DEG_PER_RAD,
-                "max_abs_voltage_V": self.max_abs_voltage_V}
+                defl_key: self.max_abs_deflection * defl_scale,
+                "max_abs_voltage_V": self.max_abs_voltage_V,
+                err_key: np.abs(self.steady_state_error) * err_scale}
 
 
 class ClosedLoopEngine:
@@ -447,7 +458,7 @@ def tracking_engine(models, setup, *, positions: Sequence[str], sample_time_s: f
                                                           MetricWindows]:
     """An engine, the setpoint samples and the metric windows of a lab's tracking setup.
 
-    ``setup`` is a :class:`~flexlab.labs.common.TrackingSetup`: its setpoint, duration,
+    ``setup`` is a :class:`~flexlab.tracking.TrackingSetup`: its setpoint, duration,
     settling band, safety limits and deflection signal are used as ``run_tracking`` uses
     them on a linear-model rig.
     """
@@ -457,7 +468,8 @@ def tracking_engine(models, setup, *, positions: Sequence[str], sample_time_s: f
     engine = ClosedLoopEngine(models, positions=positions, sample_time_s=sample_time_s,
                               derivative_cutoff_rad_s=derivative_cutoff_rad_s,
                               zero_at_start=zero_at_start, max_voltage_V=max_voltage_V,
-                              limits=dict(setup.limits.max_abs), deflection=setup.deflection)
+                              limits=dict(setup.limits.max_abs),
+                              deflection=setup.deflection.signal)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
                                        band=setup.settling_band)
     return engine, setup.setpoint(t), windows

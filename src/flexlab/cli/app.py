@@ -1,0 +1,47 @@
+"""The entry point of the ``flexlab`` command and its parser."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from flexlab import __version__
+from flexlab.cli import design, identify, info, run, tune, vibration
+from flexlab.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser
+from flexlab.errors import FlexlabError
+
+__all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
+
+#: The command families, in the order ``flexlab --help`` lists them.
+FAMILIES = (info, design, identify, vibration, run, tune)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``flexlab`` command."""
+    p = Parser(prog="flexlab", description="Flexible-structure servo labs: model, identify, "
+               "design, simulate, run on a virtual or real rig, report.")
+    p.add_argument("--version", action="version", version=f"flexlab {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    for family in FAMILIES:
+        family.add_parsers(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``flexlab`` command; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except FlexlabError as exc:
+        print(f"flexlab: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("flexlab: interrupted; motor set to 0 V; no results written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
