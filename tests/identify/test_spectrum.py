@@ -32,9 +32,11 @@ def test_power_spectrum_power_of_two_and_parseval():
 
 def test_peak_refined_between_bins():
     t = np.arange(4096) * 1e-3
-    f0 = 17.37  # off-bin
+    df = 1 / 4.096  # bin spacing (Hz)
+    f0 = 71.5 * df  # half-way between two bins: the nearest bin is 0.12 Hz off
     s = amplitude_spectrum(t, np.sin(2 * np.pi * f0 * t) * np.hanning(t.size))
-    assert spectrum_peaks(s, count=1)[0].frequency_Hz == pytest.approx(f0, abs=0.05)
+    assert s.resolution_Hz == pytest.approx(df)
+    assert spectrum_peaks(s, count=1)[0].frequency_Hz == pytest.approx(f0, abs=0.05 * df)
 
 
 def test_chirp_instantaneous_frequency():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -318,17 +317,20 @@ def test_other_mode_counts(n_modes):
     assert f"omega_{n_modes}_rad_s" in rig.provenance()["true_parameters"]
 
 
-def test_runtime_of_a_ten_second_run():
-    rig = VirtualFlexibleLinkRig(seed=0)
-    rig.prepare("closed_loop")
-    start = time.perf_counter()
-    for _ in range(10_000):
-        y = rig.read()
-        rig.write(-2.0 * y["theta"] + 1.0)
-        rig.wait()
-    elapsed = time.perf_counter() - start
-    print(f"\n10 s closed-loop run (10,000 samples): {elapsed:.3f} s wall time")
-    assert rig.time_s == pytest.approx(10.0)
+def test_a_proportional_loop_runs_ten_seconds_and_stops_short_of_its_target():
+    # u = 2 (0.5 - theta): the servo climbs towards 0.5 rad from below and sticks where the
+    # load gear's Coulomb friction balances the shrinking voltage, short of the target
+    for seed in (0, 2):
+        rig = VirtualFlexibleLinkRig(seed=seed)
+        rig.prepare("closed_loop")
+        for _ in range(10_000):
+            y = rig.read()
+            rig.write(-2.0 * y["theta"] + 1.0)
+            rig.wait()
+        assert rig.time_s == pytest.approx(10.0, abs=1e-9)
+        counts = y["theta"] / (2 * np.pi / 4096)
+        assert counts == pytest.approx(round(counts), abs=1e-9)  # an encoder reading
+        assert 0.45 < y["theta"] < 0.5
 
 
 def test_gauge_mode_weights_give_the_ideal_reading():

@@ -1,6 +1,13 @@
-"""Runtime controllers: the stateful objects that turn sensor readings into voltages."""
+"""Runtime controllers: the stateful objects that turn sensor readings into voltages.
+
+The same object runs on the virtual twin and on a real rig: ``reset()``, then
+``step(k, readings) -> (voltage, signals)`` each sample.
+"""
 
 from flexlab.control.derivative import FilteredDerivative
-from flexlab.control.state_feedback import OpenLoop, StateFeedback
+from flexlab.control.integral import IntegralStateFeedback
+from flexlab.control.observer import HighGainObserver
+from flexlab.control.state_feedback import OpenLoop, StateFeedback, partial_state_gain
 
-__all__ = ["FilteredDerivative", "OpenLoop", "StateFeedback"]
+__all__ = ["FilteredDerivative", "HighGainObserver", "IntegralStateFeedback", "OpenLoop",
+           "StateFeedback", "partial_state_gain"]

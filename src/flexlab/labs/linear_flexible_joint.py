@@ -33,7 +33,6 @@ from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
 from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
 from flexlab.labs.registry import info_of
-from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
 from flexlab.params.ip02 import IP02_IO, linear_flexible_joint_nominal
 from flexlab.plants import linear_flexible_joint as plant
@@ -71,9 +70,8 @@ LQR_LAW = "u = K (x_ref - x), x_ref = [x_d, x_d, 0, 0]"
 LQI_LAW = "u = K (x_ref - x) + Ki integral(x_d - x_2) dt"
 
 
-def nominal_parameters() -> ParameterSet:
-    """The lab's nominal design parameters (IP02 catalog + assumed LFJC-E values)."""
-    return linear_flexible_joint_nominal()
+#: The lab's nominal design parameters (IP02 catalog + assumed LFJC-E values).
+nominal_parameters = linear_flexible_joint_nominal
 
 
 def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
@@ -82,9 +80,8 @@ def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
                            f"Mc2 of the load cart ({params['Mc2']:.6g} kg)")
 
 
-def linear_model(params: Mapping[str, float]) -> LinearModel:
-    """Voltage-input model of the two carts."""
-    return plant.linear_model(params)
+#: Voltage-input model of the two carts.
+linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)

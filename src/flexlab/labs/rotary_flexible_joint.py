@@ -34,7 +34,6 @@ from flexlab.labs.base import Lab, LabResult, OscillatingBody
 from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.validation import run_validation
-from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
 from flexlab.params.rotflex import rotary_flexible_joint_nominal
 from flexlab.plants import rotary_flexible_joint as plant
@@ -66,9 +65,8 @@ POSITIONS = ("theta", "alpha")
 CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
 
 
-def nominal_parameters() -> ParameterSet:
-    """The lab's nominal design parameters (workbook 001 sec. 2.3.1)."""
-    return rotary_flexible_joint_nominal()
+#: The lab's nominal design parameters (workbook 001 sec. 2.3.1).
+nominal_parameters = rotary_flexible_joint_nominal
 
 
 def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
@@ -77,9 +75,8 @@ def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
                            f"Jarm of the ROTFLEX arm ({params['Jarm']:.6g} kg*m^2)")
 
 
-def linear_model(params: Mapping[str, float]) -> LinearModel:
-    """Voltage-input lumped model of the joint."""
-    return plant.linear_model(params)
+#: Voltage-input lumped model of the joint.
+linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -72,9 +72,8 @@ ZERO_AT_START = ("alpha",)
 CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
 
 
-def nominal_parameters() -> ParameterSet:
-    """The lab's nominal design parameters (workbook 000 sec. 2.3.1)."""
-    return rotary_flexible_link_nominal()
+#: The lab's nominal design parameters (workbook 000 sec. 2.3.1).
+nominal_parameters = rotary_flexible_link_nominal
 
 
 def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
@@ -83,9 +82,8 @@ def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
                            f"({params['Jl']:.6g} kg*m^2)")
 
 
-def linear_model(params: Mapping[str, float]) -> LinearModel:
-    """Voltage-input lumped model of the link."""
-    return plant.linear_model(params)
+#: Voltage-input lumped model of the link.
+linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
