@@ -50,7 +50,8 @@ def test_two_peaks_takes_the_mass_from_the_lab(capsys):
      "the mass (kg) must be positive and finite, got 0.0"),
     (["--p1", "10", "--p2", "-5", "--period", "0.5", "--mass", "1"],
      "peak amplitudes must be positive"),
-    (["--p1", "10", "--p2", "5", "--period", "0.5"], "give exactly one of --mass M (kg) or --lab"),
+    (["--p1", "10", "--p2", "5", "--period", "0.5", "--mass", "1", "--lab", LAB],
+     "give at most one of --mass M (kg) or --lab LAB"),
 ])
 def test_two_peaks_bad_input(capsys, argv, message):
     code, out, err = run_cli(capsys, "identify", "two-peaks", *argv)

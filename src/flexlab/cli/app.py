@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from flexlab import __version__
 from flexlab.cli import design, identify, info, run, tune, vibration
-from flexlab.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser
+from flexlab.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, join_number_lists
 from flexlab.errors import FlexlabError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexlab`` command; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_number_lists(sys.argv[1:] if argv is None else argv))
     try:
         return args.func(args)
     except FlexlabError as exc:

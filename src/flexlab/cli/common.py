@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from flexlab.errors import DesignError, FlexlabError
+from flexlab.errors import DesignError, FlexlabError, SpecificationError
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -95,3 +98,67 @@ def poles_inline(poles) -> str:
 def numbers_inline(values, fmt: str = ".5g") -> str:
     """``[a, b, ...]`` contents for the terminal."""
     return ", ".join(format(float(v), fmt) for v in np.ravel(values))
+
+
+#: Options whose value is a list of numbers (complex allowed): their values may start with
+#: a minus sign and may be split over several words (``--poles -12+16j -12-16j -30 -40``).
+LIST_OPTIONS = ("--poles", "--extra-poles", "--gain", "--q", "--r", "--lqi-q", "--lqi-r")
+
+_NUMBERS = re.compile(r"^[-+]?[0-9.]+([eE][-+]?[0-9]+)?([-+][0-9.]*([eE][-+]?[0-9]+)?j|j)?"
+                      r"(,([-+]?[0-9.]+([eE][-+]?[0-9]+)?([-+][0-9.]*([eE][-+]?[0-9]+)?j|j)?)?)*"
+                      r",?$")
+
+
+def join_number_lists(argv: Sequence[str], options: Sequence[str] = LIST_OPTIONS) -> list[str]:
+    """``argv`` with each list option's values joined into one ``--option=a,b,...`` word.
+
+    argparse reads ``-30,-40`` as an unknown option, so ``--extra-poles -30,-40`` would
+    fail; the words after a list option that are numbers (or comma lists of numbers,
+    complex ones as ``-12+16j``) become its value.
+
+    Examples
+    --------
+    >>> join_number_lists(["design", "place", "--poles", "-12+16j", "-12-16j", "-30,-40"])
+    ['design', 'place', '--poles=-12+16j,-12-16j,-30,-40']
+    >>> join_number_lists(["--extra-poles", "-30,-40", "--json"])
+    ['--extra-poles=-30,-40', '--json']
+    """
+    out: list[str] = []
+    words = list(argv)
+    i = 0
+    while i < len(words):
+        word = words[i]
+        if word in options:
+            values = []
+            while i + 1 < len(words) and _NUMBERS.match(words[i + 1]):
+                values.append(words[i + 1].strip(","))
+                i += 1
+            out.append(f"{word}={','.join(values)}" if values else word)
+        else:
+            out.append(word)
+        i += 1
+    return out
+
+
+def plot_path(text: str) -> Path:
+    """The file ``--plot FILE`` writes: its format from the extension, its folder existing.
+
+    Raises
+    ------
+    SpecificationError
+        For an extension matplotlib does not write here or a folder that does not exist.
+    """
+    path = Path(text)
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in PLOT_FORMATS:
+        raise SpecificationError(f"--plot {text}: give a file ending in "
+                                 f"{', '.join('.' + f for f in PLOT_FORMATS)} (the format "
+                                 "follows the extension)")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise SpecificationError(f"--plot {text}: the folder {folder} does not exist")
+    return path
+
+
+#: The figure formats ``--plot`` writes (by the file's extension).
+PLOT_FORMATS = ("png", "svg", "pdf")

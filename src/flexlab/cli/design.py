@@ -72,6 +72,30 @@ def _tuning_log(args, lab, params, q, r, design, payload: dict) -> str:
     return f"\nlogged to {args.log}: {shown}"
 
 
+def cmd_design_lqi(args) -> int:
+    """An LQI gain: state feedback plus integral action on the lab's tracked position."""
+    from flexlab.design.lqi import lqi
+    from flexlab.design.lqr import diagonal_weights
+
+    lab, params = lab_and_params(args)
+    model = lab.linear_model(params)
+    output = args.output or lab.config_type().tracking_setup().position.signal
+    q = parse_numbers(args.q, "--q", example="1e4,1e6,0,1e3,1e8")
+    r = parse_numbers(args.r, "--r", example="0.5")
+    Q, R = diagonal_weights(q, r if len(r) > 1 else r[0], model.n_states + 1,
+                            len(model.inputs))
+    design = lqi(model, Q=Q, R=R, output=output)
+    payload = {"lab": lab.id, "parameters": params.as_dict(), "output": output,
+               **design.to_dict()}
+    text = (f"LQI for {lab.id} (integral of the {output} error): Q = diag("
+            f"{', '.join(f'{v:g}' for v in q)}), R = {', '.join(f'{v:g}' for v in r)}\n"
+            f"K = [{numbers_inline(design.gain)}], Ki = {design.Ki:.5g}  "
+            f"(u = K (x_ref - x) + Ki integral({output}_d - {output}) dt)\n"
+            f"closed-loop poles: {poles_inline(design.closed_loop_poles)}")
+    emit(args, payload, text)
+    return 0
+
+
 def cmd_design_place(args) -> int:
     """Pole placement through the companion form."""
     from flexlab.design.place import desired_poles, place
@@ -116,11 +140,22 @@ def add_parsers(sub) -> None:
     dp.add_argument("--log", metavar="FILE", help="append the weights, the gain and the "
                     "simulated metrics of the lab's tracking experiment to a CSV tuning log")
     dp.set_defaults(func=cmd_design_lqr, lqr_parser=dp)
+    dp = dsub.add_parser("lqi", help="LQI gain: LQR on the plant augmented with the integral "
+                         "of the tracked position's error")
+    add_common(dp)
+    dp.add_argument("--q", required=True, help="diagonal of Q on [x, integral], comma-separated "
+                    "(n + 1 values, e.g. 1e4,1e6,0,1e3,1e8)")
+    dp.add_argument("--r", required=True, help="R (positive)")
+    dp.add_argument("--output", help="the output whose error is integrated (default: the "
+                    "lab's tracked position)")
+    dp.set_defaults(func=cmd_design_lqi)
     dp = dsub.add_parser("place", help="pole placement through the companion form")
     add_common(dp)
-    dp.add_argument("--poles", help="all closed-loop poles, comma-separated (complex as "
-                    "-12+16j, in conjugate pairs)")
+    dp.add_argument("--poles", help="all closed-loop poles, comma- or space-separated "
+                    "(complex as -12+16j, in conjugate pairs), e.g. --poles -12+16j -12-16j "
+                    "-30 -40")
     dp.add_argument("--zeta", type=float, help="damping ratio of the dominant pair")
     dp.add_argument("--wn", type=float, help="natural frequency of the dominant pair (rad/s)")
-    dp.add_argument("--extra-poles", help="the other poles, comma-separated (e.g. -30,-40)")
+    dp.add_argument("--extra-poles", help="the other poles, comma- or space-separated, e.g. "
+                    "--extra-poles -30,-40")
     dp.set_defaults(func=cmd_design_place)

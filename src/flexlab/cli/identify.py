@@ -109,24 +109,40 @@ def _identify_many(args, *, inertia: float, kind: str, source: str, signal: str)
     return 0
 
 
+#: What two peaks and a period give without a mass: no stiffness or damping.
+_MASS_FREE = ("kind", "method", "n_periods", "period_s", "damped_frequency_rad_s",
+              "natural_frequency_rad_s", "natural_frequency_Hz", "log_decrement",
+              "damping_ratio")
+
+
 def cmd_identify_two_peaks(args) -> int:
-    """The lab's ``Identify(p1, p2, Period)``: stiffness and damping from two peaks."""
+    """The lab's ``Identify(p1, p2, Period)``: damping ratio and frequencies, and with a
+    mass (``--mass`` or ``--lab``) the stiffness and damping."""
     from flexlab.identify.free_oscillation import identify_two_peaks
 
-    mass, kind, source = _body(args, allow_inertia=False)
+    if args.mass is not None and args.lab is not None:
+        raise FlexlabError("give at most one of --mass M (kg) or --lab LAB")
+    with_mass = args.mass is not None or args.lab is not None
+    mass, kind, source = (_body(args, allow_inertia=False) if with_mass else
+                          (1.0, "translational", None))
     result = identify_two_peaks(args.p1, args.p2, args.period, mass_or_inertia=mass, kind=kind)
     d = result.to_dict(kind=kind)
-    payload = {"p1": args.p1, "p2": args.p2, "mass_source": source, **d}
-    stiff, stiff_unit, damp, damp_unit = _NAMES[kind]
-    text = (f"Two positive peaks p1 = {args.p1:g}, p2 = {args.p2:g}, period {args.period:g} s\n"
-            f"log decrement ln(p1/p2): {d['log_decrement']:.6g}\n"
-            f"damping ratio: {d['damping_ratio']:.6g}\n"
-            f"damped frequency: {d['damped_frequency_rad_s']:.6g} rad/s\n"
-            f"natural frequency: {d['natural_frequency_rad_s']:.6g} rad/s\n"
-            f"mass: {mass:.6g} {'kg' if kind == 'translational' else 'kg*m^2'} ({source})\n"
-            f"stiffness: {d[stiff]:.6g} {stiff_unit}\n"
-            f"damping: {d[damp]:.6g} {damp_unit}")
-    emit(args, payload, text)
+    if not with_mass:
+        d = {k: d[k] for k in _MASS_FREE}
+    payload = {"p1": args.p1, "p2": args.p2, **({"mass_source": source} if with_mass else {}),
+               **d}
+    lines = [f"Two positive peaks p1 = {args.p1:g}, p2 = {args.p2:g}, period {args.period:g} s",
+             f"log decrement ln(p1/p2): {d['log_decrement']:.6g}",
+             f"damping ratio: {d['damping_ratio']:.6g}",
+             f"damped frequency: {d['damped_frequency_rad_s']:.6g} rad/s",
+             f"natural frequency: {d['natural_frequency_rad_s']:.6g} rad/s"]
+    if with_mass:
+        stiff, stiff_unit, damp, damp_unit = _NAMES[kind]
+        lines += [f"mass: {mass:.6g} {'kg' if kind == 'translational' else 'kg*m^2'} ({source})",
+                  f"stiffness: {d[stiff]:.6g} {stiff_unit}", f"damping: {d[damp]:.6g} {damp_unit}"]
+    else:
+        lines.append("stiffness and damping: give --mass M (kg) or --lab LAB")
+    emit(args, payload, "\n".join(lines))
     return 0
 
 

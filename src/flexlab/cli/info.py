@@ -2,17 +2,40 @@
 
 from __future__ import annotations
 
-from flexlab.cli.common import add_common, emit, lab_and_params, matrix_lines, poles_inline
+from flexlab.cli.common import (
+    add_common,
+    emit,
+    lab_and_params,
+    load_lab,
+    matrix_lines,
+    poles_inline,
+)
 
 
 def cmd_labs(args) -> int:
-    """List the labs (from the registry; imports no lab module)."""
+    """List the labs (from the registry), or with ``--params LAB`` that lab's parameters."""
     from flexlab.labs.registry import LABS
 
+    if args.params:
+        return _lab_parameters(args)
     payload = {"labs": [{"id": i.id, "title": i.title, "plant": i.plant, "workbook": i.workbook}
                         for i in LABS.values()]}
     text = "\n".join(f"{i.id:24s} {i.title}: {i.plant}" for i in LABS.values())
     emit(args, payload, text)
+    return 0
+
+
+def _lab_parameters(args) -> int:
+    """The parameter names of a lab (what ``--set`` accepts), with value, unit and source."""
+    lab = load_lab(args.params)
+    params = lab.nominal_parameters()
+    rows = params.table()
+    payload = {"lab": lab.id, "parameters": rows}
+    width = max(len(r["name"]) for r in rows)
+    lines = [f"Parameters of {lab.id} (--set NAME=VALUE; * derived from others unless set):"]
+    lines += [f"  {r['name']:{width}s} {r['value']:<12.6g} {r['unit']:12s} {r['source']}"
+              + (" *" if r["derived"] else "") for r in rows]
+    emit(args, payload, "\n".join(lines))
     return 0
 
 
@@ -34,7 +57,9 @@ def cmd_model(args) -> int:
 
 def add_parsers(sub) -> None:
     """Register ``labs`` and ``model``."""
-    sp = sub.add_parser("labs", help="list the labs")
+    sp = sub.add_parser("labs", help="list the labs, or a lab's parameters")
+    sp.add_argument("--params", metavar="LAB", help="list the parameters of LAB (the names "
+                    "--set accepts) with value, unit and source")
     sp.add_argument("--json", action="store_true", help="print one JSON object")
     sp.set_defaults(func=cmd_labs)
 

@@ -5,26 +5,59 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from flexlab.cli.common import add_common, emit, load_lab, parse_numbers
+from flexlab.cli.common import add_common, emit, load_lab, parse_numbers, parse_poles
 from flexlab.errors import DesignError, SpecificationError
+
+#: Design options of ``run`` -> the configuration field each sets and its parser.
+_DESIGN_OPTIONS = (
+    ("--q", "q", lambda t: tuple(parse_numbers(t, "--q"))),
+    ("--r", "r", lambda t: _one_number(t, "--r")),
+    ("--lqi-q", "lqi_q", lambda t: tuple(parse_numbers(t, "--lqi-q"))),
+    ("--lqi-r", "lqi_r", lambda t: _one_number(t, "--lqi-r")),
+    ("--poles", "poles", lambda t: tuple(parse_poles(t, "--poles"))),
+    ("--zeta", "zeta", lambda t: _one_number(t, "--zeta")),
+    ("--wn", "wn", lambda t: _one_number(t, "--wn")),
+    ("--extra-poles", "extra_poles", lambda t: tuple(p.real for p in
+                                                     parse_poles(t, "--extra-poles"))),
+)
+
+
+def _one_number(text: str, option: str) -> float:
+    values = parse_numbers(text, option)
+    if len(values) != 1:
+        raise DesignError(f"{option} takes one number; got {len(values)}: {text}")
+    return values[0]
 
 
 def _design_options(args, lab) -> dict[str, Any]:
-    """The LQR weights given on the command line, for a lab whose config takes them."""
+    """The design options given on the command line, for a lab whose configuration has them.
+
+    A lab is given only the options its configuration has: ``--q`` for a pole-placement
+    lab is an error that says how that lab designs its gain.
+    """
     options: dict[str, Any] = {}
-    if args.q is None and args.r is None:
-        return options
-    if not {"q", "r"} <= set(lab.config_fields()):
-        raise DesignError(f"--q/--r set LQR weights; {lab.id} designs its gain by "
-                          f"{lab.design_method} (try other poles with 'flexlab design place')")
-    if args.q is not None:
-        options["q"] = tuple(parse_numbers(args.q, "--q"))
-    if args.r is not None:
-        r_values = parse_numbers(args.r, "--r")
-        if len(r_values) != 1:
-            raise DesignError(f"expected 1 input weight R, got {len(r_values)}: {args.r}")
-        options["r"] = r_values[0]
+    fields = set(lab.config_fields())
+    for flag, name, parse in _DESIGN_OPTIONS:
+        text = getattr(args, name)
+        if text is None:
+            continue
+        if name not in fields:
+            hint = ("try other poles with --poles or --zeta/--wn/--extra-poles"
+                    if "poles" in fields else "set its LQR weights with --q and --r")
+            raise DesignError(f"{lab.id} takes no {flag}: it designs its gain by "
+                              f"{lab.design_method} ({hint})")
+        options[name] = parse(text)
     return options
+
+
+def _lab_id(args) -> str:
+    """The lab of ``run``, positional or ``--lab`` (the same one if both are given)."""
+    if args.lab_id and args.lab and args.lab_id != args.lab:
+        raise SpecificationError(f"two labs given: {args.lab_id} and --lab {args.lab}")
+    lab = args.lab or args.lab_id
+    if not lab:
+        args.run_parser.error("the following arguments are required: LAB (or --lab LAB)")
+    return lab
 
 
 def cmd_run(args) -> int:
@@ -32,7 +65,7 @@ def cmd_run(args) -> int:
     from flexlab.params import parse_assignments
     from flexlab.report.outputs import check_output_folder, write_lab_outputs
 
-    lab = load_lab(args.lab)
+    lab = load_lab(_lab_id(args))
     overrides = parse_assignments(args.set)
     lab.parameters(overrides)  # validate before any experiment
     check_output_folder(args.out)
@@ -66,15 +99,26 @@ def add_parsers(sub) -> None:
     """Register ``run``."""
     sp = sub.add_parser("run", help="do a whole lab and write results.json, report.html, "
                         "figures and data")
-    sp.add_argument("lab", help="lab id (see 'flexlab labs')")
+    sp.add_argument("lab_id", nargs="?", metavar="LAB", help="lab id (see 'flexlab labs'); "
+                    "or give it with --lab")
+    sp.add_argument("--lab", help="lab id, as the other commands take it")
     sp.add_argument("--out", default="flexlab-out", help="output folder (default flexlab-out)")
     sp.add_argument("--seed", type=int, default=0, help="seed of the virtual rig (default 0)")
     sp.add_argument("--rig", choices=("virtual", "quanser"), default="virtual",
                     help="virtual twin (default) or a real Quanser rig through the HIL API")
-    sp.add_argument("--q", help="LQR weights q1,q2,q3,q4 instead of the lab's default")
+    sp.add_argument("--q", help="LQR weights q1,q2,q3,q4 instead of the lab's default (LQR "
+                    "labs)")
     sp.add_argument("--r", help="LQR input weight R instead of the lab's default")
+    sp.add_argument("--lqi-q", dest="lqi_q", help="LQI weights q1..q5 (the fifth on the "
+                    "integral of the tracked position's error; labs with an LQI stage)")
+    sp.add_argument("--lqi-r", dest="lqi_r", help="LQI input weight R")
+    sp.add_argument("--poles", help="the closed-loop poles to place, comma- or space-separated "
+                    "(complex as -12+16j; pole-placement labs)")
+    sp.add_argument("--zeta", help="damping ratio of the dominant pair (pole-placement labs)")
+    sp.add_argument("--wn", help="natural frequency of the dominant pair, rad/s")
+    sp.add_argument("--extra-poles", dest="extra_poles", help="the other poles, e.g. -30,-40")
     sp.add_argument("--band", type=float, default=None, metavar="PERCENT",
                     help="settling band in percent of the step (default: the lab's, 2 for the "
                     "link, 4 for the joint, 5 for the cart)")
     add_common(sp, lab_required=False)
-    sp.set_defaults(func=cmd_run)
+    sp.set_defaults(func=cmd_run, run_parser=sp)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flexlab.cli.common import add_common, emit, lab_and_params, parse_numbers
+from flexlab.cli.common import add_common, emit, lab_and_params, parse_numbers, plot_path
 from flexlab.errors import DesignError
 
 
@@ -15,16 +15,17 @@ def cmd_tune(args) -> int:
     if lab.tuning_problem is None:
         raise DesignError(f"{lab.id} has no tuning problem yet: design with 'flexlab design "
                           f"{'place' if lab.design_method == 'pole placement' else 'lqr'}'")
+    plot = plot_path(args.plot) if args.plot else None  # checked before any work
     problem = lab.tuning_problem(params)
     if args.sweep is not None:
         base = tuple(parse_numbers(args.q, "--q")) if args.q else None
         rows = sweep(problem, args.sweep, base_q=base)
         payload = {"lab": lab.id, "sweep": args.sweep, "rows": rows}
         text = sweep_text(lab.id, args.sweep, rows, problem.setup.specs)
-        if args.plot:
-            payload["plot"] = str(sweep_plot(args.plot, lab.id, args.sweep, rows,
+        if plot is not None:
+            payload["plot"] = str(sweep_plot(plot, lab.id, args.sweep, rows,
                                              problem.setup.specs))
-            text += f"\nwrote {args.plot}"
+            text += f"\nwrote {plot}"
         emit(args, payload, text)
         return 0
     if args.plot:
@@ -53,5 +54,6 @@ def add_parsers(sub) -> None:
                     "of tuning, and tabulate gains and metrics")
     sp.add_argument("--q", help="with --sweep: the other weights q1,q2,q3,q4 (default the "
                     "lab's)")
-    sp.add_argument("--plot", metavar="FILE.png", help="with --sweep: also plot the table")
+    sp.add_argument("--plot", metavar="FILE", help="with --sweep: also draw the table into FILE "
+                    "(.png, .svg or .pdf)")
     sp.set_defaults(func=cmd_tune)

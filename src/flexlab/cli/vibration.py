@@ -7,7 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from flexlab.cli.common import Parser, add_common, emit, lab_and_params, load_lab, parse_numbers
+from flexlab.cli.common import (
+    Parser,
+    add_common,
+    emit,
+    lab_and_params,
+    load_lab,
+    parse_numbers,
+    plot_path,
+)
 from flexlab.errors import SpecificationError
 
 
@@ -27,6 +35,7 @@ def cmd_beam(args) -> int:
     if other:
         raise SpecificationError(f"--set for the beam accepts {', '.join(sorted(beam_names))}; "
                                  f"got {', '.join(other)}")
+    plot = plot_path(args.plot) if args.plot else None  # checked before any work
     th = beam_theory(beam_params.replace(**overrides).as_dict() if overrides else None,
                      n_modes=args.modes)
     payload = {"lab": lab.id, **th.to_dict()}
@@ -38,11 +47,12 @@ def cmd_beam(args) -> int:
         nodes = ", ".join(f"{v:.4f}" for v in th.node_positions[i]) or "none"
         lines.append(f"{i + 1:4d} {th.beta_L[i]:8.4f} {th.natural_frequencies_rad_s[i]:14.3f} "
                      f"{th.natural_frequencies_Hz[i]:9.3f}  {nodes}")
-    if args.plot:
+    if plot is not None:
         from flexlab.plotting.vibration import theory_mode_shapes_figure
 
-        theory_mode_shapes_figure(th).savefig(args.plot, dpi=110)
-        lines.append(f"wrote {args.plot}")
+        theory_mode_shapes_figure(th).savefig(plot, dpi=150)
+        payload["plot"] = str(plot)
+        lines.append(f"wrote {plot}")
     emit(args, payload, "\n".join(lines))
     return 0
 
@@ -102,7 +112,8 @@ def add_parsers(sub) -> None:
                         "frequencies, node positions")
     add_common(sp)
     sp.add_argument("--modes", type=_modes, default=3, help="number of modes (default 3)")
-    sp.add_argument("--plot", metavar="FILE", help="write the mode shapes to a PNG file")
+    sp.add_argument("--plot", metavar="FILE", help="also draw the mode shapes into FILE (.png, "
+                    ".svg or .pdf)")
     sp.set_defaults(func=cmd_beam)
 
     sp = sub.add_parser("analyze", help="analysis of a designed loop")

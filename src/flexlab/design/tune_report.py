@@ -73,20 +73,21 @@ def sweep_text(lab: str, weight: str, rows: Sequence[dict], specs) -> str:
 
 
 def sweep_plot(path, lab: str, weight: str, rows: Sequence[dict], specs) -> Path:
-    """Gains and metrics (as fractions of their limits) versus the swept weight."""
-    import matplotlib
+    """Gains and metrics (as fractions of their limits) versus the swept weight.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    The format follows the file's extension (``.png``, ``.svg``, ``.pdf``).
+    """
+    from matplotlib.figure import Figure
 
     path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise FlexlabError(f"--plot writes a PNG file; got {str(path)!r} (use a .png name)")
+    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise FlexlabError(f"--plot writes .png, .svg or .pdf; got {str(path)!r}")
     if not path.parent.exists():
         raise FlexlabError(f"the folder of --plot {str(path)!r} does not exist")
     x = np.array([r[weight] for r in rows])
     K = np.array([r["K"] for r in rows])
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 8), sharex=True)
+    fig = Figure(figsize=(7.5, 8))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     names = ("K1 (theta, V/rad)", "K2 (alpha, V/rad)", "K3 (theta_dot, V*s/rad)",
              "K4 (alpha_dot, V*s/rad)")
     for i in range(K.shape[1]):
@@ -107,6 +108,5 @@ def sweep_plot(path, lab: str, weight: str, rows: Sequence[dict], specs) -> Path
     a2.grid(True, which="both", alpha=0.3)
     a2.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=150)
     return path

@@ -182,8 +182,10 @@ class ParameterSet(Mapping[str, float]):
         return {k: r.value for k, r in self._records.items()}
 
     def _unknown_message(self, key: str) -> str:
+        same = [k for k in self._records if k.lower() == key.lower()]
+        hint = f" (did you mean {same[0]!r}? names are case-sensitive)" if same else ""
         return (
-            f"unknown parameter {key!r} for {self._name}; "
+            f"unknown parameter {key!r} for {self._name}{hint}; "
             f"known names: {' '.join(self._records)}"
         )
 
