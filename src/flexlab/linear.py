@@ -3,16 +3,23 @@
 :class:`LinearModel` holds ``A, B, C, D`` with the names of states, inputs and
 outputs, and a sample time (``None`` for continuous time).  It answers the
 questions of the workbooks' stability and controllability sections, discretizes
-exactly (zero-order hold), and converts to a python-control ``StateSpace``.
+exactly (zero-order hold), closes a state-feedback loop, and converts to and from a
+python-control ``StateSpace`` (:meth:`LinearModel.to_control`,
+:meth:`LinearModel.from_control`).  :func:`as_linear_model` is the one coercion every
+design function applies to its model argument, so each accepts either form.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
 
+from flexlab.display import short_repr
 from flexlab.errors import DesignError
 
 STABLE = "stable"
@@ -73,6 +80,10 @@ class LinearModel:
         object.__setattr__(self, "states", tuple(self.states))
         object.__setattr__(self, "inputs", tuple(self.inputs))
         object.__setattr__(self, "outputs", tuple(self.outputs))
+
+    def __repr__(self) -> str:
+        return short_repr(self, name=self.name, states=self.states, inputs=self.inputs,
+                          outputs=self.outputs, dt=self.dt, poles=self.poles())
 
     # --- analysis ---------------------------------------------------------------
     @property
@@ -154,6 +165,126 @@ class LinearModel:
         return LinearModel(self.A, self.B, C, D, self.states, self.inputs, tuple(outputs),
                            dt=self.dt, name=self.name, meta=dict(self.meta))
 
+    def closed_loop(self, K, *, reference_states: Sequence[str] | None = None,
+                    name: str | None = None) -> LinearModel:
+        """The loop closed by the state feedback ``u = K (x_d - x)``.
+
+        Parameters
+        ----------
+        K : array_like
+            Gain, ``(inputs, states)`` (a 1-D gain for a single input).
+        reference_states : sequence of str, optional
+            ``None``: the inputs of the closed loop are external inputs added to the
+            feedback, ``u = v - K x`` (python-control's convention; inputs named
+            ``<input>_ext``).  Names of states: one input ``reference`` with
+            ``x_d = r * sum(e_i)`` over those states (``("theta",)`` for the rotary labs,
+            ``("x_c", "x_2")`` for the linear flexible joint, whose reference state is
+            ``[x_d, x_d, 0, 0]``).
+        name : str, optional
+            Name of the closed loop (default: this model's name with "closed loop").
+
+        Returns
+        -------
+        LinearModel
+            ``x' = (A - B K) x + B_r r``; outputs: this model's outputs
+            (``y = (C - D K) x + D_r r``) followed by the control inputs ``u``.
+
+        Examples
+        --------
+        >>> m = LinearModel([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], [[0]], ("p", "v"), ("u",),
+        ...                 ("p",))
+        >>> cl = m.closed_loop([4, 4], reference_states=("p",))
+        >>> cl.inputs, cl.outputs, [round(float(v.real), 9) for v in cl.poles()]
+        (('reference',), ('p', 'u'), [-2.0, -2.0])
+        """
+        if self.dt is not None:
+            raise DesignError("closed_loop() closes a continuous-time loop; use the "
+                              "continuous model")
+        n, m = self.B.shape
+        K = np.atleast_2d(np.asarray(K, dtype=float))
+        if K.shape != (m, n):
+            raise DesignError(f"K must be {m}x{n} (inputs x states); got shape {K.shape}")
+        if reference_states is None:
+            G = np.eye(m)
+            inputs: tuple[str, ...] = tuple(f"{u}_ext" for u in self.inputs)
+        else:
+            unknown = [s for s in reference_states if s not in self.states]
+            if unknown or not reference_states:
+                raise DesignError(f"reference_states must name states of the model "
+                                  f"({', '.join(self.states)}); got "
+                                  f"{', '.join(map(str, reference_states)) or 'none'}")
+            g = np.zeros((n, 1))
+            for s in reference_states:
+                g[self.states.index(s), 0] = 1.0
+            G = K @ g  # u = K x_d - K x, x_d = g r
+            inputs = ("reference",)
+        A = self.A - self.B @ K
+        C = np.vstack([self.C - self.D @ K, -K])
+        D = np.vstack([self.D @ G, G])
+        title = name if name is not None else f"{self.name or 'model'} closed loop"
+        return LinearModel(A, self.B @ G, C, D, self.states, inputs,
+                           (*self.outputs, *self.inputs), name=title)
+
+    @classmethod
+    def from_control(cls, system: Any, *, state_names: Sequence[str] | None = None,
+                     input_names: Sequence[str] | None = None,
+                     output_names: Sequence[str] | None = None,
+                     name: str | None = None) -> LinearModel:
+        """A model from a python-control ``StateSpace``.
+
+        Parameters
+        ----------
+        system : control.StateSpace
+            Continuous when ``system.dt == 0`` (python-control's mark; ``dt=None``, an
+            unspecified timebase, is taken as continuous too), discrete with that sample
+            time when ``dt > 0``.
+        state_names, input_names, output_names : sequence of str, optional
+            Signal names; by default the system's own labels (python-control generates
+            ``x[i]``, ``u[i]``, ``y[i]`` when none were given).
+        name : str, optional
+            Model name; default the system's name unless it is a generated ``sys[i]``.
+
+        Returns
+        -------
+        LinearModel
+
+        Raises
+        ------
+        DesignError
+            For something that is not a ``StateSpace``, a discrete system without a
+            sample time (``dt=True``), or a wrong number of names.
+
+        Examples
+        --------
+        >>> import control
+        >>> m = LinearModel.from_control(control.ss([[0, 1], [-4, -1]], [[0], [1]],
+        ...                                         [[1, 0]], [[0]]), state_names=("p", "v"))
+        >>> m.states, m.inputs, m.dt is None
+        (('p', 'v'), ('u[0]',), True)
+        """
+        import control
+
+        if not isinstance(system, control.StateSpace):
+            raise DesignError(f"expected a LinearModel or a control.StateSpace; got "
+                              f"{type(system).__name__} (convert it with control.ss(...))")
+        dt = system.dt
+        if dt is True:
+            raise DesignError("the StateSpace is discrete with an unspecified sample time "
+                              "(dt=True); give it one, e.g. control.ss(A, B, C, D, 0.001)")
+        sample = None if dt is None or dt == 0 else float(dt)
+        names = {}
+        for label, given, own in (("state_names", state_names, system.state_labels),
+                                  ("input_names", input_names, system.input_labels),
+                                  ("output_names", output_names, system.output_labels)):
+            chosen = tuple(str(v) for v in (given if given is not None else own))
+            if len(chosen) != len(own):
+                raise DesignError(f"{label} has {len(chosen)} names for {len(own)} signals")
+            names[label] = chosen
+        own_name = "" if re.fullmatch(r"sys\[\d*\]", system.name or "") else system.name
+        return cls(system.A, system.B, system.C, system.D, names["state_names"],
+                   names["input_names"], names["output_names"], dt=sample,
+                   name=own_name if name is None else name)
+
     def to_control(self):
         """The model as a python-control ``StateSpace`` with named signals."""
         import control
@@ -173,6 +304,28 @@ class LinearModel:
             "stability": self.stability(), "controllability_rank": self.controllability_rank(),
             "controllable": self.is_controllable(),
         }
+
+
+def as_linear_model(system: Any) -> LinearModel:
+    """``system`` as a :class:`LinearModel`: a LinearModel as it is, a python-control
+    ``StateSpace`` through :meth:`LinearModel.from_control` (its own signal names).
+
+    Every design function applies this to its model argument.
+
+    Raises
+    ------
+    DesignError
+        For anything else.
+
+    Examples
+    --------
+    >>> import control
+    >>> as_linear_model(control.ss([[-1]], [[1]], [[1]], [[0]])).A.tolist()
+    [[-1.0]]
+    """
+    if isinstance(system, LinearModel):
+        return system
+    return LinearModel.from_control(system)
 
 
 def poles_to_pairs(poles) -> list[list[float]]:

@@ -15,11 +15,13 @@ stable and the Riccati residual small relative to the size of its terms.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.errors import DesignError
-from flexlab.linear import LinearModel
+from flexlab.linear import LinearModel, as_linear_model
 
 #: Largest accepted relative Riccati residual.
 RESIDUAL_TOLERANCE = 1e-9
@@ -42,6 +44,8 @@ class BatchLQR:
         (Frobenius norms).
     ok : ndarray of bool, shape (N,)
         The design is stabilizing and its residual is below :data:`RESIDUAL_TOLERANCE`.
+    model : LinearModel or None
+        The model the gains were designed on (for :meth:`closed_loop`).
     """
 
     K: np.ndarray
@@ -49,6 +53,43 @@ class BatchLQR:
     poles: np.ndarray
     residual: np.ndarray
     ok: np.ndarray
+    model: LinearModel | None = None
+
+    def __repr__(self) -> str:
+        return short_repr(self, n_designs=int(self.ok.size), n_ok=int(np.sum(self.ok)),
+                          max_residual=float(np.nanmax(self.residual)) if self.residual.size
+                          else float("nan"))
+
+    def closed_loop(self, i: int, *, reference_states=None) -> LinearModel:
+        """The loop closed by design ``i`` (see :meth:`LinearModel.closed_loop`).
+
+        Raises
+        ------
+        DesignError
+            When design ``i`` failed or the batch does not know its model.
+        """
+        if self.model is None:
+            raise DesignError("this BatchLQR does not know its model")
+        if not self.ok[i]:
+            raise DesignError(f"design #{i} failed (relative Riccati residual "
+                              f"{self.residual[i]:.3g}); it has no closed loop")
+        return self.model.closed_loop(self.K[i], reference_states=reference_states)
+
+    def to_frame(self):
+        """One row per weight set: the gains ``K_<state>``, ``ok`` and ``residual`` (pandas).
+
+        The column names use the model's state names when known (``K1..Kn`` otherwise);
+        multi-input gains are flattened row by row.
+        """
+        flat = self.K.reshape(self.K.shape[0], -1)
+        if self.model is not None and self.K.shape[1] == 1:
+            names = [f"K_{s}" for s in self.model.states]
+        else:
+            names = [f"K{j + 1}" for j in range(flat.shape[1])]
+        cols = {name: flat[:, j] for j, name in enumerate(names)}
+        cols.update(ok=self.ok, residual=self.residual,
+                    slowest_pole_real=self.poles.real.max(axis=1))
+        return frame(cols)
 
     @property
     def gains(self) -> np.ndarray:
@@ -77,13 +118,13 @@ def _as_stack(W, N: int, k: int, name: str) -> np.ndarray:
                       f"({N}, {k}, {k}); got shape {W.shape}")
 
 
-def batch_lqr(model: LinearModel, *, Q, R) -> BatchLQR:
+def batch_lqr(model: LinearModel | Any, *, Q, R) -> BatchLQR:
     """LQR gains of ``model`` for a batch of weights.
 
     Parameters
     ----------
-    model : LinearModel
-        Continuous-time plant (``n`` states, ``m`` inputs).
+    model : LinearModel or control.StateSpace
+        Continuous-time plant (``n`` states, ``m`` inputs; ``dt == 0`` for a ``StateSpace``).
     Q : array_like
         ``(N, n)`` diagonals (one row per design) or ``(N, n, n)`` matrices.
     R : array_like
@@ -101,6 +142,7 @@ def batch_lqr(model: LinearModel, *, Q, R) -> BatchLQR:
     DesignError
         For malformed or negative weights, or a discrete model.
     """
+    model = as_linear_model(model)
     if model.dt is not None:
         raise DesignError("batch_lqr() designs continuous-time gains; pass the continuous model")
     A, B = model.A, model.B
@@ -158,7 +200,7 @@ def batch_lqr(model: LinearModel, *, Q, R) -> BatchLQR:
     ok = ((n_stable == n) & cond_ok & stable & (residual < RESIDUAL_TOLERANCE)
           & (imag < 1e-8 * np.maximum(1.0, np.abs(S).max(axis=(1, 2)))))
     K = np.where(ok[:, None, None], K, np.nan)
-    return BatchLQR(K=K, S=S, poles=poles, residual=residual, ok=ok)
+    return BatchLQR(K=K, S=S, poles=poles, residual=residual, ok=ok, model=model)
 
 
 def hamiltonian_lqr(A, B, q, r) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:

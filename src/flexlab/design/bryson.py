@@ -12,10 +12,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from flexlab.display import short_repr
 from flexlab.errors import DesignError
+from flexlab.linear import as_linear_model
 
 __all__ = ["BrysonWeights", "bryson_weights", "parse_maxima"]
 
@@ -43,6 +46,10 @@ class BrysonWeights:
     input_maxima: dict[str, float]
     q_eigenvalues: np.ndarray
     r_eigenvalues: np.ndarray
+
+    def __repr__(self) -> str:
+        return short_repr(self, q=self.q, R=np.diag(self.R),
+                          maxima={**self.state_maxima, **self.input_maxima})
 
     @property
     def q(self) -> tuple[float, ...]:
@@ -77,8 +84,8 @@ def _positive(name: str, value: object) -> float:
     return v
 
 
-def bryson_weights(maxima: Mapping[str, float], *, states: Sequence[str],
-                   inputs: Sequence[str]) -> BrysonWeights:
+def bryson_weights(maxima: Mapping[str, float], *, states: Sequence[str] | None = None,
+                   inputs: Sequence[str] | None = None, model: Any = None) -> BrysonWeights:
     """``Q`` and ``R`` from the largest acceptable excursion of every state and input.
 
     Parameters
@@ -89,6 +96,8 @@ def bryson_weights(maxima: Mapping[str, float], *, states: Sequence[str],
         single-input model may also be called ``voltage`` or ``u``.
     states, inputs : sequence of str
         The model's state and input names (``LinearModel.states``, ``.inputs``).
+    model : LinearModel or control.StateSpace, optional
+        Instead of ``states`` and ``inputs``: the model whose names they are.
 
     Returns
     -------
@@ -97,7 +106,8 @@ def bryson_weights(maxima: Mapping[str, float], *, states: Sequence[str],
     Raises
     ------
     DesignError
-        A maximum missing, unknown, not a number, zero, negative or infinite.
+        A maximum missing, unknown, not a number, zero, negative or infinite; or the
+        names given both ways, or not at all.
 
     Examples
     --------
@@ -107,6 +117,15 @@ def bryson_weights(maxima: Mapping[str, float], *, states: Sequence[str],
     >>> [round(v, 6) for v in w.q], w.r
     ([100.0, 100.0, 1.0, 4.0], 1.0)
     """
+    if model is not None:
+        if states is not None or inputs is not None:
+            raise DesignError("give the names either as states= and inputs= or as model=, "
+                              "not both")
+        m = as_linear_model(model)
+        states, inputs = m.states, m.inputs
+    elif states is None or inputs is None:
+        raise DesignError("bryson_weights() needs the state and input names: give states= "
+                          "and inputs=, or model=")
     maxima = dict(maxima)
     if len(inputs) == 1 and inputs[0] not in maxima:
         given = [a for a in _INPUT_ALIASES if a in maxima]

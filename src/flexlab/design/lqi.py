@@ -12,13 +12,16 @@ with the ``(n+1) x (n+1)`` weight ``Q`` gives ``[K, Ki]``; the controller applie
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from flexlab.design.lqr import LQRDesign, lqr
+from flexlab.display import short_repr
 from flexlab.errors import DesignError
-from flexlab.linear import LinearModel, poles_to_pairs
+from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,6 +38,8 @@ class LQIDesign:
         The integrated output.
     augmented : LQRDesign
         The LQR on the augmented model (Riccati solution, weights, poles).
+    model : LinearModel or None
+        The plant model (not augmented) the design was made on.
     """
 
     K: np.ndarray
@@ -43,6 +48,60 @@ class LQIDesign:
     augmented: LQRDesign
     states: tuple[str, ...]
     meta: dict = field(default_factory=dict)
+    model: LinearModel | None = None
+
+    def __repr__(self) -> str:
+        return short_repr(self, K=self.gain, Ki=self.Ki, output=self.output,
+                          closed_loop_poles=self.closed_loop_poles, q=np.diag(self.Q),
+                          R=np.diag(self.R))
+
+    def closed_loop(self, *, reference_states: Sequence[str] | None = None) -> LinearModel:
+        """The plant with the LQI loop closed, from the setpoint ``r`` of the output.
+
+        ``u = K (x_ref - x) - Ki xi``, ``xi' = y - r`` (so ``-Ki xi = Ki * integral(r - y)``)
+        with ``x_ref = r * sum(e_i)`` over ``reference_states`` (default none: the
+        integral alone brings ``y`` to ``r``; the linear flexible joint's controller uses
+        ``("x_c", "x_2")``).  States: the plant's and ``integral_<output>``; input
+        ``reference``; outputs: the plant's outputs and the control input.
+
+        Examples
+        --------
+        >>> from flexlab.params.ip02 import linear_flexible_joint_nominal
+        >>> from flexlab.plants.linear_flexible_joint import linear_model
+        >>> d = lqi(linear_model(linear_flexible_joint_nominal()),
+        ...         Q=np.diag([100, 1000, 0, 0, 1000]), R=1.0)
+        >>> cl = d.closed_loop(reference_states=("x_c", "x_2"))
+        >>> i = cl.outputs.index("x_2")
+        >>> round(float(-(cl.C @ np.linalg.solve(cl.A, cl.B))[i, 0]), 9)  # DC gain r -> x_2
+        1.0
+        """
+        if self.model is None:
+            raise DesignError("this LQIDesign does not know its model; design it with a "
+                              "LinearModel or a control.StateSpace")
+        plant = self.model
+        aug = augment(plant, self.output)
+        n = plant.n_states
+        g = np.zeros(n + 1)
+        for s in reference_states or ():
+            if s not in plant.states:
+                raise DesignError(f"reference_states must name states of the model "
+                                  f"({', '.join(plant.states)}); got {s!r}")
+            g[plant.states.index(s)] = 1.0
+        K_full = self.augmented.K
+        G = K_full @ g.reshape(-1, 1)  # u's share of the reference through x_ref
+        A = aug.A - aug.B @ K_full
+        B = aug.B @ G
+        B[n, 0] -= 1.0  # xi' = y - r
+        C = np.vstack([np.hstack([plant.C - plant.D @ K_full[:, :n], -plant.D @ K_full[:, n:]]),
+                       -K_full])
+        D = np.vstack([plant.D @ G, G])
+        return LinearModel(A, B, C, D, aug.states,
+                           ("reference",), (*plant.outputs, *plant.inputs),
+                           name=f"{plant.name or 'model'} LQI closed loop")
+
+    def to_control(self, *, reference_states: Sequence[str] | None = None):
+        """:meth:`closed_loop` as a python-control ``StateSpace``."""
+        return self.closed_loop(reference_states=reference_states).to_control()
 
     @property
     def gain(self) -> np.ndarray:
@@ -74,8 +133,9 @@ class LQIDesign:
                           "(scipy.linalg.solve_continuous_are)"}
 
 
-def augment(model: LinearModel, output: str) -> LinearModel:
+def augment(model: LinearModel | Any, output: str) -> LinearModel:
     """The model with one more state, the integral of ``output``."""
+    model = as_linear_model(model)
     if model.dt is not None:
         raise DesignError("lqi() designs a continuous-time gain; pass the continuous model")
     if output not in model.outputs:
@@ -93,13 +153,14 @@ def augment(model: LinearModel, output: str) -> LinearModel:
                        name=f"{model.name} with the integral of {output}")
 
 
-def lqi(model: LinearModel, *, Q, R, output: str = "x_2") -> LQIDesign:
+def lqi(model: LinearModel | Any, *, Q, R, output: str = "x_2") -> LQIDesign:
     """Design an LQI gain: state feedback plus integral action on ``output``.
 
     Parameters
     ----------
-    model : LinearModel
-        Continuous-time plant model.
+    model : LinearModel or control.StateSpace
+        Continuous-time plant model (a ``StateSpace`` with ``dt == 0``; its output
+        labels name the outputs, e.g. ``output="y[1]"``).
     Q : array_like
         ``(n+1) x (n+1)`` weight on ``[x, integral of the output]``, symmetric PSD.
     R : array_like or float
@@ -127,6 +188,7 @@ def lqi(model: LinearModel, *, Q, R, output: str = "x_2") -> LQIDesign:
     >>> bool(d.Ki > 0), d.gain.shape
     (True, (4,))
     """
+    model = as_linear_model(model)
     aug = augment(model, output)
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     if Q.shape != (aug.n_states, aug.n_states):
@@ -140,4 +202,4 @@ def lqi(model: LinearModel, *, Q, R, output: str = "x_2") -> LQIDesign:
     K = design.K
     n = model.n_states
     return LQIDesign(K=K[:, :n].copy(), Ki=float(K[0, n]), output=output, augmented=design,
-                     states=model.states)
+                     states=model.states, model=model)

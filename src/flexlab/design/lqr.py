@@ -10,12 +10,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
+from flexlab.display import short_repr
 from flexlab.errors import DesignError
-from flexlab.linear import LinearModel, poles_to_pairs
+from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +39,8 @@ class LQRDesign:
         Names of the states the gain multiplies.
     method : str
         How the gain was computed.
+    model : LinearModel or None
+        The model the gain was designed on (for :meth:`closed_loop`).
     """
 
     K: np.ndarray
@@ -47,6 +51,23 @@ class LQRDesign:
     states: tuple[str, ...]
     method: str = "continuous-time ARE (scipy.linalg.solve_continuous_are)"
     meta: dict = field(default_factory=dict)
+    model: LinearModel | None = None
+
+    def __repr__(self) -> str:
+        return short_repr(self, K=self.gain, closed_loop_poles=self.closed_loop_poles,
+                          q=np.diag(self.Q), R=np.diag(self.R), states=self.states)
+
+    def closed_loop(self, *, reference_states: Sequence[str] | None = None) -> LinearModel:
+        """The design model with the loop closed by ``u = K (x_d - x)``.
+
+        See :meth:`flexlab.linear.LinearModel.closed_loop` for ``reference_states``
+        (``("theta",)`` gives the rotary labs' loop from the servo setpoint).
+        """
+        return _require_model(self).closed_loop(self.K, reference_states=reference_states)
+
+    def to_control(self, *, reference_states: Sequence[str] | None = None):
+        """:meth:`closed_loop` as a python-control ``StateSpace``."""
+        return self.closed_loop(reference_states=reference_states).to_control()
 
     @property
     def cost_matrix(self) -> np.ndarray:
@@ -66,6 +87,13 @@ class LQRDesign:
             "riccati_solution": self.riccati_solution.tolist(), "states": list(self.states),
             "method": self.method,
         }
+
+
+def _require_model(design) -> LinearModel:
+    if design.model is None:
+        raise DesignError(f"this {type(design).__name__} does not know its model; design it "
+                          "with a LinearModel or a control.StateSpace")
+    return design.model
 
 
 def diagonal_weights(q: Sequence[float], r: float | Sequence[float], n_states: int,
@@ -114,13 +142,13 @@ def _check_weights(Q: np.ndarray, R: np.ndarray, n: int, m: int) -> None:
                           f"{r_eig.min():.3g}")
 
 
-def lqr(model: LinearModel, *, Q, R) -> LQRDesign:
+def lqr(model: LinearModel | Any, *, Q, R) -> LQRDesign:
     """Design a continuous-time LQR gain for ``model``.
 
     Parameters
     ----------
-    model : LinearModel
-        Continuous-time plant model.
+    model : LinearModel or control.StateSpace
+        Continuous-time plant model (a ``StateSpace`` with ``dt == 0``).
     Q : array_like
         State weight, symmetric positive semidefinite, ``n x n``.
     R : array_like or float
@@ -145,7 +173,15 @@ def lqr(model: LinearModel, *, Q, R) -> LQRDesign:
     >>> d = lqr(m, Q=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], R=1)
     >>> bool(all(d.closed_loop_poles.real < 0))
     True
+
+    The same from python-control:
+
+    >>> import control
+    >>> d2 = lqr(control.ss(m.A, m.B, m.C, m.D), Q=np.eye(4), R=1)
+    >>> bool(np.allclose(d2.K, d.K, rtol=1e-12))
+    True
     """
+    model = as_linear_model(model)
     if model.dt is not None:
         raise DesignError("lqr() designs a continuous-time gain; pass the continuous model")
     A, B = model.A, model.B
@@ -171,4 +207,4 @@ def lqr(model: LinearModel, *, Q, R) -> LQRDesign:
         )
     poles = poles[np.lexsort((poles.imag, poles.real))]
     return LQRDesign(K=K, riccati_solution=S, closed_loop_poles=poles, Q=Q, R=R,
-                     states=model.states)
+                     states=model.states, model=model)

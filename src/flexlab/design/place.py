@@ -20,11 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from flexlab.display import short_repr
 from flexlab.errors import DesignError
-from flexlab.linear import LinearModel, poles_to_pairs
+from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
 
 #: Relative agreement required between the companion-form gain and scipy's.
 VERIFY_RTOL = 1e-6
@@ -57,6 +59,8 @@ class PolePlacement:
         Names of the states the gain multiplies.
     reference_K : ndarray
         The gain of the independent routine (``scipy.signal.place_poles``).
+    model : LinearModel or None
+        The model the poles were placed on (for :meth:`closed_loop`).
     """
 
     K: np.ndarray
@@ -74,6 +78,24 @@ class PolePlacement:
     reference_K: np.ndarray
     method: str = ("companion form: K = Kc W, W = Tc T^-1 (workbook 001 sec. 3.2.3-3.2.4); "
                    "checked against scipy.signal.place_poles")
+    model: LinearModel | None = None
+
+    def __repr__(self) -> str:
+        return short_repr(self, K=self.gain, desired_poles=self.desired_poles,
+                          closed_loop_poles=self.closed_loop_poles,
+                          reference_relative_difference=self.reference_relative_difference)
+
+    def closed_loop(self, *, reference_states: Sequence[str] | None = None) -> LinearModel:
+        """The design model with the loop closed by ``u = K (x_d - x)``
+        (see :meth:`flexlab.linear.LinearModel.closed_loop`)."""
+        if self.model is None:
+            raise DesignError("this PolePlacement does not know its model; place the poles on "
+                              "a LinearModel or a control.StateSpace")
+        return self.model.closed_loop(self.K, reference_states=reference_states)
+
+    def to_control(self, *, reference_states: Sequence[str] | None = None):
+        """:meth:`closed_loop` as a python-control ``StateSpace``."""
+        return self.closed_loop(reference_states=reference_states).to_control()
 
     @property
     def gain(self) -> np.ndarray:
@@ -158,13 +180,13 @@ def _check_poles(poles: Sequence[complex], n: int, n_inputs: int) -> np.ndarray:
     return p.real.astype(complex) if np.all(p.imag == 0) else p
 
 
-def place(model: LinearModel, *, poles: Sequence[complex]) -> PolePlacement:
+def place(model: LinearModel | Any, *, poles: Sequence[complex]) -> PolePlacement:
     """Place the closed-loop poles of a single-input model through its companion form.
 
     Parameters
     ----------
-    model : LinearModel
-        Continuous-time, single-input, controllable.
+    model : LinearModel or control.StateSpace
+        Continuous-time (``dt == 0`` for a ``StateSpace``), single-input, controllable.
     poles : sequence of complex
         The ``n`` desired poles; complex ones in conjugate pairs, each at most once.
 
@@ -190,6 +212,7 @@ def place(model: LinearModel, *, poles: Sequence[complex]) -> PolePlacement:
     """
     import scipy.signal
 
+    model = as_linear_model(model)
     if model.dt is not None:
         raise DesignError("place() designs a continuous-time gain; pass the continuous model")
     A, B = np.asarray(model.A, float), np.asarray(model.B, float)
@@ -225,7 +248,7 @@ def place(model: LinearModel, *, poles: Sequence[complex]) -> PolePlacement:
     return PolePlacement(K=K, closed_loop_poles=closed, desired_poles=_sorted(p),
                          characteristic_polynomial=d, open_loop_polynomial=a, T=T, Tc=Tc,
                          W=W, Kc=Kc, A_companion=Ac, B_companion=Bc, states=model.states,
-                         reference_K=ref)
+                         reference_K=ref, model=model)
 
 
 def desired_poles(*, zeta: float, wn: float, extra: Sequence[float]) -> list[complex]:
