@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.errors import DataError
 from flexlab.units import DEG_PER_RAD
 
@@ -70,6 +71,27 @@ class Run:
             sig[name] = arr
         object.__setattr__(self, "time", t)
         object.__setattr__(self, "signals", sig)
+
+    def __repr__(self) -> str:
+        meta = self.meta
+        return short_repr(self, lab=meta.get("lab"), stage=meta.get("stage"),
+                          experiment=meta.get("experiment"), n_samples=int(self.time.size),
+                          duration_s=self.duration_s, sample_time_s=self.sample_time_s,
+                          signals=self.names, stop_reason=meta.get("stop_reason"))
+
+    def to_frame(self):
+        """The signals as a ``pandas.DataFrame`` indexed by ``time_s``; columns named as in
+        the CSV files, with their units (``theta_rad``, ``voltage_V``).
+
+        Examples
+        --------
+        >>> run = Run(np.array([0.0, 0.001]), {"theta": np.array([0.0, 0.01])})
+        >>> run.to_frame().columns.tolist()
+        ['theta_rad']
+        """
+        cols = {column_name("time"): self.time}
+        cols.update({column_name(k): v for k, v in self.signals.items()})
+        return frame(cols, index=column_name("time"))
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":

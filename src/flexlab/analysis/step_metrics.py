@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.signals import Step
 
 
@@ -121,6 +122,20 @@ class TrackingMetrics:
     band: float
     steps: tuple[StepMetrics, ...]
     rule: str
+
+    def __repr__(self) -> str:
+        return short_repr(self, settling_time_s=self.settling_time_s,
+                          overshoot_percent=self.overshoot_percent,
+                          steady_state_error=self.steady_state_error,
+                          max_abs_deflection=self.max_abs_deflection,
+                          max_abs_voltage_V=self.max_abs_voltage_V, band=self.band,
+                          n_steps=len(self.steps))
+
+    def to_frame(self):
+        """One row per step (SI units, as :class:`StepMetrics`), the first one included
+        (pandas)."""
+        names = [f for f in StepMetrics.__dataclass_fields__]
+        return frame({n: [getattr(s, n) for s in self.steps] for n in names})
 
     def to_dict(self) -> dict:
         """Plain-JSON description."""

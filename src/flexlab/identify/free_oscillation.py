@@ -24,6 +24,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.errors import DataError, ParameterError, SpecificationError
 
 Polarity = Literal["positive", "negative", "both"]
@@ -66,6 +67,15 @@ class OscillationPeaks:
         """Periods spanned by the peaks (an int; a half-integer possible with ``"both"``)."""
         return _count(max(len(self.times_s) - 1, 0) / (2 if self.polarity == "both" else 1))
 
+    def __repr__(self) -> str:
+        return short_repr(self, n_peaks=len(self.times_s), n_periods=self.n_periods,
+                          dominant_period_s=self.dominant_period_s, polarity=self.polarity,
+                          stop_reason=self.stop_reason)
+
+    def to_frame(self):
+        """The peaks as a table: ``index``, ``time_s``, ``value`` (offset removed; pandas)."""
+        return frame({"index": self.indices, "time_s": self.times_s, "value": self.values})
+
 
 @dataclass(frozen=True, eq=False)
 class FreeOscillationResult:
@@ -101,6 +111,17 @@ class FreeOscillationResult:
     damping_Nms_per_rad = property(lambda self: self.damping, doc="2 zeta omega_n J (N m s/rad).")
     stiffness_N_per_m = property(lambda self: self.stiffness, doc="m omega_n^2 (N/m).")
     damping_Ns_per_m = property(lambda self: self.damping, doc="2 zeta omega_n m (N s/m).")
+
+    def __repr__(self) -> str:
+        return short_repr(self, kind=self.kind,
+                          natural_frequency_rad_s=self.natural_frequency_rad_s,
+                          damping_ratio=self.damping_ratio, stiffness=self.stiffness,
+                          damping=self.damping, n_periods=self.n_periods, method=self.method)
+
+    def to_frame(self):
+        """The peaks used: ``time_s`` and ``value_rad`` (or ``value_m``) as recorded (pandas)."""
+        unit = "m" if self.kind == "translational" else "rad"
+        return frame({"time_s": self.peak_times_s, f"value_{unit}": self.peak_values})
 
     def to_dict(self, kind: Kind | None = None) -> dict[str, Any]:
         """Plain JSON-ready dictionary with unit-suffixed names.

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.errors import DataError
 from flexlab.identify.free_oscillation import (
     FreeOscillationResult,
@@ -48,6 +49,18 @@ class RepeatedFreeOscillation:
     log_decrement: float
     period_s: float
     average: FreeOscillationResult
+
+    def __repr__(self) -> str:
+        a = self.average
+        return short_repr(self, labels=self.labels, log_decrement=self.log_decrement,
+                          period_s=self.period_s, damping_ratio=a.damping_ratio,
+                          natural_frequency_rad_s=a.natural_frequency_rad_s,
+                          stiffness=a.stiffness)
+
+    def to_frame(self):
+        """:meth:`table` as a ``pandas.DataFrame`` indexed by ``label``."""
+        rows = self.table()
+        return frame({k: [r[k] for r in rows] for k in rows[0]}, index="label")
 
     def table(self) -> list[dict[str, Any]]:
         """Rows of table B.1: one dict per record, then the average."""

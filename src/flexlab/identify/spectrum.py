@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexlab.display import frame, short_repr
 from flexlab.errors import DataError
 
 
@@ -39,6 +40,17 @@ class Spectrum:
     def resolution_Hz(self) -> float:
         """Spacing of the frequency bins."""
         return float(self.frequency_Hz[1] - self.frequency_Hz[0])
+
+    def __repr__(self) -> str:
+        return short_repr(self, kind=self.kind, n_bins=self.frequency_Hz.size, n_fft=self.n_fft,
+                          resolution_Hz=self.resolution_Hz, sample_time_s=self.sample_time_s)
+
+    def to_frame(self, *, band_Hz: tuple[float, float] | None = None):
+        """``frequency_Hz`` and the values (column named after :attr:`kind`), optionally
+        only the bins inside ``band_Hz`` (pandas)."""
+        keep = np.ones(self.frequency_Hz.size, dtype=bool) if band_Hz is None else \
+            (self.frequency_Hz >= band_Hz[0]) & (self.frequency_Hz <= band_Hz[1])
+        return frame({"frequency_Hz": self.frequency_Hz[keep], self.kind: self.values[keep]})
 
 
 @dataclass(frozen=True)

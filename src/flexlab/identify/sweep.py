@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexlab.display import short_repr
 from flexlab.errors import DataError
 from flexlab.identify.spectrum import SpectralPeak, Spectrum, power_spectrum, spectrum_peaks
 
@@ -57,6 +58,16 @@ class SweepIdentification:
     signal: str = "alpha"
     method: str = ("power spectrum (power-of-two FFT, P = 2|Y|^2/N, workbook 001 sec. 2.1.6); "
                    "highest peak in the band refined between bins; Ks = J wn^2 (eq. 2.21)")
+
+    def __repr__(self) -> str:
+        return short_repr(self, natural_frequency_Hz=self.natural_frequency_Hz,
+                          natural_frequency_rad_s=self.natural_frequency_rad_s,
+                          stiffness=self.stiffness, peak_to_median=self.peak_to_median,
+                          band_Hz=self.band_Hz, signal=self.signal)
+
+    def to_frame(self):
+        """The power spectrum in the searched band: ``frequency_Hz``, ``power`` (pandas)."""
+        return self.spectrum.to_frame(band_Hz=self.band_Hz)
 
     def to_dict(self) -> dict:
         """Plain-JSON description (without the spectrum arrays)."""
