@@ -198,8 +198,12 @@ def _json_default(obj):
     return str(obj)
 
 
-def _atomic_write(path, writer, *, binary: bool = False) -> Path:
-    """Write through a temporary file in the same folder, then rename into place."""
+def atomic_write(path: str | os.PathLike, writer, *, binary: bool = False) -> Path:
+    """Write through a temporary file in the same folder, then rename into place.
+
+    ``writer(f)`` writes to the open temporary file; on any error the temporary file
+    is removed and an existing ``path`` is left as it was.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
@@ -211,3 +215,6 @@ def _atomic_write(path, writer, *, binary: bool = False) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+_atomic_write = atomic_write
