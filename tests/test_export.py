@@ -134,3 +134,24 @@ def test_bad_inputs_get_one_clear_line(tmp_path):
     with pytest.raises(DataError, match=r"is not the results.json of a flexlab run"):
         export_from_results(tmp_path / "other.json")
     assert not (tmp_path / "lab-out.m").exists()
+
+
+def test_export_design_is_what_the_cli_calls(tmp_path):
+    from flexlab.export import export_design
+
+    e, path = export_design(lab="rotary-flexible-joint", format="json",
+                            out=tmp_path / "joint.json")
+    assert json.loads(path.read_text())["lab"] == "rotary-flexible-joint"
+    e2, path2 = export_design(results=None, lab="rotary-flexible-link", gain=[1, 2, 3, 4],
+                              out=tmp_path / "link.mat")
+    assert loadmat(path2)["K"].tolist() == [[1.0, 2.0, 3.0, 4.0]]
+    with pytest.raises(SpecificationError, match=r"^--from results.json brings its own model "
+                       r"and gain; drop --gain$"):
+        export_design(results=path, gain=[1, 2, 3, 4], out=tmp_path / "x.m")
+    with pytest.raises(SpecificationError, match=r"^give --lab LAB \(with --gain or the lab's "
+                       r"own design\) or --from results.json$"):
+        export_design(out=tmp_path / "x.m")
+    with pytest.raises(SpecificationError, match=r"^--format m writes a .m file; --out is "
+                       r"'x.json' \(name it e.g. flexlab_design.m\)$"):
+        export_design(lab="rotary-flexible-joint", format="m", out=tmp_path / "x.json")
+    assert not (tmp_path / "x.json").exists() and not (tmp_path / "x.m").exists()

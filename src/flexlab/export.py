@@ -43,7 +43,8 @@ from flexlab.errors import DataError, DesignError, SpecificationError
 from flexlab.linear import LinearModel, poles_to_pairs
 from flexlab.runs import atomic_write
 
-__all__ = ["FORMATS", "DesignExport", "export_from_lab", "export_from_results", "write_export"]
+__all__ = ["FORMATS", "DesignExport", "export_design", "export_from_lab", "export_from_results",
+           "write_export"]
 
 #: The formats :func:`write_export` writes, by file suffix.
 FORMATS = ("m", "mat", "json")
@@ -386,14 +387,8 @@ def write_export(export: DesignExport, path: str | os.PathLike, *,
     """
     path = Path(path)
     fmt = format if format is not None else path.suffix.lstrip(".").lower()
-    if fmt not in FORMATS:
-        raise SpecificationError(f"the export format is one of {', '.join(FORMATS)} (or a file "
-                                 f"ending in .m, .mat or .json); got {fmt or path.name!r}")
+    _check_target(path, fmt)
     if fmt == "m":
-        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", path.stem) or path.suffix != ".m":
-            raise SpecificationError(
-                f"a MATLAB script is named NAME.m with NAME a letter followed by letters, "
-                f"digits or underscores; got {path.name!r} (e.g. flexlab_design.m)")
         text = _m_script(export, path.stem)
         return atomic_write(path, lambda f: f.write(text))
     if fmt == "json":
@@ -403,3 +398,63 @@ def write_export(export: DesignExport, path: str | os.PathLike, *,
 
     data = _mat_dict(export)
     return atomic_write(path, lambda f: savemat(f, data), binary=True)
+
+
+def export_design(*, out: str | os.PathLike, format: str | None = None, lab: str | None = None,
+                  params: Any = None, gain=None,
+                  results: str | os.PathLike | None = None) -> tuple[DesignExport, Path]:
+    """What ``flexlab export`` does: build the export, check the output, write it.
+
+    Parameters
+    ----------
+    out : path
+        The file to write.
+    format : {"m", "mat", "json"}, optional
+        Default: from the suffix of ``out``.
+    lab : str, optional
+        The lab (needed unless ``results`` is given; with it, a check).
+    params : ParameterSet, optional
+        Model parameters (``--set``); not with ``results``.
+    gain : sequence of float, optional
+        ``--gain``; without it, the lab's own design.  Not with ``results``.
+    results : path, optional
+        ``--from results.json`` of a ``flexlab run``.
+
+    Returns
+    -------
+    export, path
+
+    Raises
+    ------
+    FlexlabError
+        Every bad input, with one line that says what to do, before anything is
+        computed or written.
+    """
+    if results is not None and (gain is not None or params is not None):
+        raise SpecificationError("--from results.json brings its own model and gain; drop "
+                                 f"{'--gain' if gain is not None else '--set'}")
+    if results is None and lab is None:
+        raise SpecificationError("give --lab LAB (with --gain or the lab's own design) or "
+                                 "--from results.json")
+    path = Path(out)
+    fmt = format if format is not None else path.suffix.lstrip(".").lower()
+    if format is not None and path.suffix.lstrip(".").lower() != format:
+        raise SpecificationError(f"--format {format} writes a .{format} file; --out is "
+                                 f"{path.name!r} (name it e.g. flexlab_design.{format})")
+    _check_target(path, fmt)
+    export = (export_from_results(results, lab=lab) if results is not None
+              else export_from_lab(lab, params=params, gain=gain))
+    return export, write_export(export, path, format=fmt)
+
+
+def _check_target(path: Path, fmt: str) -> None:
+    if fmt not in FORMATS:
+        raise SpecificationError(f"the export format is one of {', '.join(FORMATS)} (or a file "
+                                 f"ending in .m, .mat or .json); got {fmt or path.name!r}")
+    if fmt == "m" and (not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", path.stem)
+                       or path.suffix != ".m"):
+        raise SpecificationError(
+            f"a MATLAB script is named NAME.m with NAME a letter followed by letters, "
+            f"digits or underscores; got {path.name!r} (e.g. flexlab_design.m)")
+    if path.is_dir():
+        raise SpecificationError(f"--out {path} is a folder; give a file name")
