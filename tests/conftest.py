@@ -29,3 +29,26 @@ def octave():
 
     return run
 
+
+
+@pytest.fixture
+def exported_run_in_octave(octave, tmp_path):
+    """``check(results_path, lab)``: a run's results exported as a .m script, run in
+    Octave, give the K and A of the file to 1e-9."""
+    import json
+
+    import numpy as np
+
+    from flexlab.export import export_from_results, write_export
+
+    def check(results_path, lab: str) -> None:
+        results = json.loads(results_path.read_text())
+        e = export_from_results(results_path, lab=lab)
+        write_export(e, tmp_path / "run_design.m")
+        got = octave(tmp_path, "run_design; printf('%.17g\\n', K); printf('%.17g\\n', A);")
+        values = np.array(got.split(), dtype=float)
+        np.testing.assert_allclose(values[:4], results["design"]["K"], rtol=1e-9, atol=0)
+        np.testing.assert_allclose(values[4:].reshape(4, 4).T, results["model"]["A"],
+                                   rtol=1e-9, atol=0)
+
+    return check

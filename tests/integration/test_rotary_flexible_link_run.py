@@ -175,13 +175,6 @@ def test_vibration_analysis_is_in_the_results_and_the_report(lab_run):
     assert "Table B.1" in html and "Table B.2" in html and "Bandwidth and stability" in html
 
 
-def test_export_of_the_runs_results_runs_in_octave(lab_run, tmp_path, octave):
-    from flexlab.export import export_from_results, write_export
-
-    out, r = lab_run
-    e = export_from_results(out / "results.json", lab="rotary-flexible-link")
-    write_export(e, tmp_path / "run_design.m")
-    got = octave(tmp_path, "run_design; printf('%.17g\\n', K); printf('%.17g\\n', A);")
-    values = np.array(got.split(), dtype=float)
-    np.testing.assert_allclose(values[:4], r["design"]["K"], rtol=1e-9, atol=0)
-    np.testing.assert_allclose(values[4:].reshape(4, 4).T, r["model"]["A"], rtol=1e-9, atol=0)
+def test_export_of_the_runs_results_runs_in_octave(lab_run, exported_run_in_octave):
+    out, _ = lab_run
+    exported_run_in_octave(out / "results.json", "rotary-flexible-link")

@@ -90,40 +90,34 @@ class TwinTask:
         return readings[self.deflection[1]] - readings[self.deflection[0]]
 
 
+def _rotary(lab, rig_class, limit_rad: float) -> TwinTask:
+    """The task of a rotary lab: theta over the setpoint amplitude, alpha over its limit."""
+    config = lab.LabConfig()
+    setup = config.tracking_setup()
+    amplitude = np.radians(config.amplitude_deg)
+    return TwinTask(
+        lab=lab.LAB_ID,
+        rig_factory=lambda seed, dt: rig_class(seed=seed, sample_time_s=dt),
+        sensors=("theta", "alpha"), sensor_scales=(amplitude, limit_rad),
+        position="theta", deflection=("alpha",), setpoint=setup.setpoint,
+        duration_s=setup.duration_s, settling_band=setup.settling_band, limits=setup.limits,
+        tracking_scale=amplitude,
+        deflection_scale=np.radians(_limit(lab.SPECS, "link_deflection")),
+        voltage_scale=_limit(lab.SPECS, "voltage"), specs=tuple(lab.SPECS))
+
+
 def _link() -> TwinTask:
     from flexlab.labs import rotary_flexible_link as lab
     from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
 
-    config = lab.LabConfig()
-    setup = config.tracking_setup()
-    return TwinTask(
-        lab=lab.LAB_ID,
-        rig_factory=lambda seed, dt: VirtualFlexibleLinkRig(seed=seed, sample_time_s=dt),
-        sensors=("theta", "alpha"),
-        sensor_scales=(np.radians(config.amplitude_deg), lab.LINK_LIMIT_RAD),
-        position="theta", deflection=("alpha",), setpoint=setup.setpoint,
-        duration_s=setup.duration_s, settling_band=setup.settling_band, limits=setup.limits,
-        tracking_scale=np.radians(config.amplitude_deg),
-        deflection_scale=np.radians(_limit(lab.SPECS, "link_deflection")),
-        voltage_scale=_limit(lab.SPECS, "voltage"), specs=tuple(lab.SPECS))
+    return _rotary(lab, VirtualFlexibleLinkRig, lab.LINK_LIMIT_RAD)
 
 
 def _joint() -> TwinTask:
     from flexlab.labs import rotary_flexible_joint as lab
     from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
 
-    config = lab.LabConfig()
-    setup = config.tracking_setup()
-    return TwinTask(
-        lab=lab.LAB_ID,
-        rig_factory=lambda seed, dt: VirtualFlexibleJointRig(seed=seed, sample_time_s=dt),
-        sensors=("theta", "alpha"),
-        sensor_scales=(np.radians(config.amplitude_deg), lab.ARM_LIMIT_RAD),
-        position="theta", deflection=("alpha",), setpoint=setup.setpoint,
-        duration_s=setup.duration_s, settling_band=setup.settling_band, limits=setup.limits,
-        tracking_scale=np.radians(config.amplitude_deg),
-        deflection_scale=np.radians(_limit(lab.SPECS, "link_deflection")),
-        voltage_scale=_limit(lab.SPECS, "voltage"), specs=tuple(lab.SPECS))
+    return _rotary(lab, VirtualFlexibleJointRig, lab.ARM_LIMIT_RAD)
 
 
 def _cart() -> TwinTask:
