@@ -159,3 +159,15 @@ def test_bad_options_are_refused():
     with pytest.raises(ValueError, match="^unknown reset option"):
         env.reset(options={"seed": 1})
     assert flexlab.gym.ENV_IDS["flexlab/LinearFlexibleJoint-v0"] == "linear-flexible-joint"
+
+
+def test_without_gymnasium_the_import_says_how_to_install():
+    import subprocess
+    import sys
+
+    code = "import sys; sys.modules['gymnasium'] = None; import flexlab.gym"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode != 0
+    assert done.stderr.strip().splitlines()[-1] == (
+        "flexlab.errors.MissingDependencyError: the Gymnasium environments need gymnasium: "
+        'pip install "flexlab[gym]"')
