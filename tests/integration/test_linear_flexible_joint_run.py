@@ -97,3 +97,8 @@ def test_identify_free_oscillation_from_the_written_mat(lab_run, capsys):
     assert code == 0 and "(mm -> m)" in d["read"]
     assert d["stiffness_N_per_m"] == pytest.approx(r["identification"]["stiffness_N_per_m"],
                                                    rel=1e-3)
+
+
+def test_export_of_the_runs_results_runs_in_octave(lab_run, exported_run_in_octave):
+    out, _ = lab_run
+    exported_run_in_octave(out / "results.json", "linear-flexible-joint")

@@ -94,3 +94,8 @@ def test_design_place_command(capsys):
                  "--poles=-12+16j,-30,-40,-50"]) == 2
     assert "has no conjugate" in capsys.readouterr().err
     assert main(["run", "rotary-flexible-joint", "--q", "1,1,1,1", "--out", "/nonexistent/x"]) == 2
+
+
+def test_export_of_the_runs_results_runs_in_octave(lab_run, exported_run_in_octave):
+    out, _ = lab_run
+    exported_run_in_octave(out / "results.json", "rotary-flexible-joint")

@@ -177,3 +177,8 @@ def test_vibration_analysis_is_in_the_results_and_the_report(lab_run):
         assert (out / "data" / f"{name}.csv").is_file()
     html = (out / "report.html").read_text()
     assert "Table B.1" in html and "Table B.2" in html and "Bandwidth and stability" in html
+
+
+def test_export_of_the_runs_results_runs_in_octave(lab_run, exported_run_in_octave):
+    out, _ = lab_run
+    exported_run_in_octave(out / "results.json", "rotary-flexible-link")
