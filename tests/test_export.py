@@ -155,3 +155,16 @@ def test_export_design_is_what_the_cli_calls(tmp_path):
                        r"'x.json' \(name it e.g. flexlab_design.m\)$"):
         export_design(lab="rotary-flexible-joint", format="m", out=tmp_path / "x.json")
     assert not (tmp_path / "x.json").exists() and not (tmp_path / "x.m").exists()
+
+
+def test_cli_export_m_runs_in_octave_with_flexlabs_gain(octave, tmp_path, capsys):
+    from flexlab.cli import main
+    from flexlab.lab_design import lab_design
+
+    out = tmp_path / "joint_design.m"
+    assert main(["export", "--lab", "rotary-flexible-joint", "--format", "m", "--out",
+                 str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["file"] == str(out)
+    printed = octave(tmp_path, "joint_design; printf('%.17g\\n', K);")
+    K = np.array([float(v) for v in printed.split()])
+    np.testing.assert_allclose(K, lab_design("rotary-flexible-joint").gain, rtol=1e-9, atol=0)

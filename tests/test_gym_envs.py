@@ -11,8 +11,8 @@ import flexlab.gym
 from flexlab.analysis.specs import check_specs
 from flexlab.analysis.step_metrics import tracking_metrics
 from flexlab.gym import ENV_IDS, LabPolicy, TwinEnv
-from flexlab.labs.common import TrackingSetup, run_tracking
 from flexlab.rigs.virtual_link import TwinParameters, VirtualFlexibleLinkRig
+from flexlab.tracking import run_tracking
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*Box.*:UserWarning")
 
@@ -52,7 +52,7 @@ def _metrics(env: TwinEnv):
                          band=task.settling_band, deflection=deflection,
                          voltage=run["voltage_demand"])
     values = {"settling_time_s": m.settling_time_s, "overshoot_percent": m.overshoot_percent,
-              "max_abs_link_deflection_deg": np.degrees(m.max_abs_deflection),
+              "max_abs_deflection_deg": np.degrees(m.max_abs_deflection),
               "max_abs_voltage_V": m.max_abs_voltage_V,
               "steady_state_error_mm": abs(m.steady_state_error) * 1e3}
     return run, check_specs(task.specs, values)
@@ -89,11 +89,9 @@ def test_env_episode_is_the_labs_tracking_run_on_the_same_unit():
     from flexlab.labs import rotary_flexible_link as lab
 
     setup = lab.LabConfig().tracking_setup()
-    stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=4), policy.design.gain,
-                         TrackingSetup(setup.setpoint, setup.duration_s, setup.settling_band,
-                                       setup.specs, setup.limits),
-                         positions=("theta", "alpha"), zero_at_start=("alpha",),
-                         derivative_cutoff_rad_s=lab.DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
+    controller = lab.feedback(policy.design.gain, setup, sample_time_s=1e-3,
+                              derivative_cutoff_rad_s=lab.DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
+    stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=4), controller, setup)
     run = env.episode_run()
     for name in ("theta", "alpha", "voltage_demand", "voltage", "setpoint"):
         np.testing.assert_allclose(run[name], stage.run[name], rtol=1e-6, atol=1e-6)

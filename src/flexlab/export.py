@@ -167,7 +167,8 @@ def export_from_lab(lab_id: str, *, params: Any = None, gain=None) -> DesignExpo
     DesignError
         A gain of the wrong length or not finite.
     """
-    from flexlab.lab_design import REFERENCE_STATES, lab_design
+    from flexlab.lab_design import lab_design
+    from flexlab.labs.registry import load_lab
 
     if gain is None:
         d = lab_design(lab_id, params=params)
@@ -182,9 +183,7 @@ def export_from_lab(lab_id: str, *, params: Any = None, gain=None) -> DesignExpo
             lqi=None if d.lqi is None else _lqi_part(d.lqi), source=d.rule,
             control_law=d.control_law, parameters=d.parameters.as_dict(),
             reference_states=d.reference_states)
-    from flexlab.labs import get_lab
-
-    lab = get_lab(lab_id).load()
+    lab = load_lab(lab_id)
     params = params if params is not None else lab.nominal_parameters()
     model = lab.linear_model(params)
     K = np.asarray(gain, dtype=float).reshape(1, -1)
@@ -197,7 +196,7 @@ def export_from_lab(lab_id: str, *, params: Any = None, gain=None) -> DesignExpo
     return DesignExport(lab=lab_id, model=model, K=K,
                         poles=_sorted_poles(np.linalg.eigvals(model.A - model.B @ K)),
                         source="gain given by the user", parameters=params.as_dict(),
-                        reference_states=REFERENCE_STATES.get(lab_id, ()))
+                        reference_states=lab.reference_states)
 
 
 def _matrix(d: dict, key: str, where: str) -> np.ndarray:
@@ -231,7 +230,7 @@ def export_from_results(path: str | os.PathLike, *, lab: str | None = None) -> D
         A missing or unreadable file, not a flexlab results file, or the run of another
         lab than ``lab``.
     """
-    from flexlab.lab_design import REFERENCE_STATES
+    from flexlab.labs.registry import LABS, load_lab
 
     path = Path(path)
     try:
@@ -274,7 +273,9 @@ def export_from_results(path: str | os.PathLike, *, lab: str | None = None) -> D
                         desired_poles=_pairs(d, "desired_poles"), lqi=lqi,
                         source=f"results of a flexlab run ({path.name})",
                         control_law=str(d.get("control_law", "u = K (x_d - x)")),
-                        parameters=dict(params), reference_states=REFERENCE_STATES.get(run_lab, ()))
+                        parameters=dict(params),
+                        reference_states=load_lab(run_lab).reference_states
+                        if run_lab in LABS else ())
 
 
 # --- writers ------------------------------------------------------------------------------

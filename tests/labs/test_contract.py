@@ -106,6 +106,25 @@ def test_real_rig_factory_is_a_one_line_error_without_the_sdk(lab):
         assert callable(factory)
 
 
+def test_default_design_and_its_controller(lab):
+    params = lab.nominal_parameters()
+    d = lab.default_design(params)
+    model = lab.linear_model(params)
+    assert d.lab == lab.id and d.gain.shape == (model.n_states,)
+    assert set(d.reference_states) <= set(model.states)
+    assert d.reference_states == lab.reference_states
+    # the design stabilizes the model
+    assert np.all(np.linalg.eigvals(model.A - model.B @ d.gain[None, :]).real < 0)
+    # and the lab's controller applies it: at rest on the setpoint, no voltage
+    setpoint = np.full(5, 0.01)
+    c = d.make_controller(setpoint, sample_time_s=1e-3)
+    c.reset()
+    readings = {name: (0.01 if name in d.reference_states else 0.0)
+                for name in model.outputs}
+    u, signals = c.step(0, readings)
+    assert u == pytest.approx(0.0, abs=1e-12) and "voltage_demand" in signals
+
+
 def test_optional_capabilities_are_callable_or_absent(lab):
     params = lab.nominal_parameters()
     if lab.tuning_problem is not None:

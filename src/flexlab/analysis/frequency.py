@@ -20,7 +20,7 @@ post-processed where python-control's answer is wrong for these loops:
   that point, so it is dropped;
 * without any remaining phase crossover the gain margin is ``float("inf")`` (and
   without a gain crossover the phase margin is ``float("inf")``), never a huge or a
-  tiny number; in JSON these become the string ``"inf"`` (``labs.common.json_ready``).
+  tiny number; in JSON these become the string ``"inf"`` (``flexlab.jsonio.json_ready``).
 
 Of several crossovers, the one closest to instability is reported (the gain margin
 with the smallest ``|log gm|``, the phase margin with the smallest ``|pm|``), as

@@ -25,9 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from flexlab.control.integral import IntegralStateFeedback
-from flexlab.control.observer import HighGainObserver
-from flexlab.control.state_feedback import StateFeedback
 from flexlab.lab_design import LabDesign, lab_design
 
 __all__ = ["LabPolicy"]
@@ -45,7 +42,7 @@ class LabPolicy:
     params : ParameterSet, optional
         Parameters for the lab's design instead (e.g. those identified on the unit).
     integral : bool
-        Linear flexible joint only: the LQI (default, the lab's final controller) or
+        For a lab with an LQI stage: the LQI (default, the lab's final controller) or
         the plain LQR.
     """
 
@@ -58,24 +55,10 @@ class LabPolicy:
         self._k = 0
 
     def _build(self):
-        env, d = self.env, self.design
-        c = d.controller
-        dt = env.sample_time_s
-        if d.lqi is not None:
-            gain, ki = (d.lqi.gain, d.lqi.Ki) if self.integral else (d.gain, 0.0)
-            return IntegralStateFeedback(
-                gain, integral_gain=ki, setpoint=env.setpoint_values, sample_time_s=dt,
-                positions=c["positions"], derivative_cutoff_rad_s=c["cutoff_rad_s"],
-                max_voltage_V=env.max_voltage_V,
-                integral_band=c.get("integral_band_m") if ki else None,
-                reset_on_setpoint_change=True)
-        estimators = None
-        if c["velocity"] == "high-gain observer":
-            estimators = [HighGainObserver(sample_time_s=dt, cutoff_rad_s=w)
-                          for w in c["cutoff_rad_s"]]
-        return StateFeedback(d.gain, positions=c["positions"], setpoint=env.setpoint_values,
-                             sample_time_s=dt, derivative_cutoff_rad_s=c["cutoff_rad_s"],
-                             zero_at_start=c["zero_at_start"], velocity_estimators=estimators)
+        env = self.env
+        return self.design.make_controller(env.setpoint_values, sample_time_s=env.sample_time_s,
+                                           max_voltage_V=env.max_voltage_V,
+                                           integral=self.integral)
 
     def reset(self) -> None:
         """Start a new episode (filters, observers, integrator and zeros)."""

@@ -24,12 +24,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.signals import SquareWave
 
-__all__ = ["TASKS", "TwinTask", "task"]
+__all__ = ["TwinTask", "task"]
 
 RigFactory = Callable[[int, float], Any]
 
@@ -90,72 +88,39 @@ class TwinTask:
         return readings[self.deflection[1]] - readings[self.deflection[0]]
 
 
-def _rotary(lab, rig_class, limit_rad: float) -> TwinTask:
-    """The task of a rotary lab: theta over the setpoint amplitude, alpha over its limit."""
-    config = lab.LabConfig()
-    setup = config.tracking_setup()
-    amplitude = np.radians(config.amplitude_deg)
-    return TwinTask(
-        lab=lab.LAB_ID,
-        rig_factory=lambda seed, dt: rig_class(seed=seed, sample_time_s=dt),
-        sensors=("theta", "alpha"), sensor_scales=(amplitude, limit_rad),
-        position="theta", deflection=("alpha",), setpoint=setup.setpoint,
-        duration_s=setup.duration_s, settling_band=setup.settling_band, limits=setup.limits,
-        tracking_scale=amplitude,
-        deflection_scale=np.radians(_limit(lab.SPECS, "link_deflection")),
-        voltage_scale=_limit(lab.SPECS, "voltage"), specs=tuple(lab.SPECS))
-
-
-def _link() -> TwinTask:
-    from flexlab.labs import rotary_flexible_link as lab
-    from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
-
-    return _rotary(lab, VirtualFlexibleLinkRig, lab.LINK_LIMIT_RAD)
-
-
-def _joint() -> TwinTask:
-    from flexlab.labs import rotary_flexible_joint as lab
-    from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
-
-    return _rotary(lab, VirtualFlexibleJointRig, lab.ARM_LIMIT_RAD)
-
-
-def _cart() -> TwinTask:
-    from flexlab.labs import linear_flexible_joint as lab
-    from flexlab.rigs.virtual_linear import VirtualLinearFlexibleJointRig
-
-    config = lab.LabConfig()
-    amplitude = config.amplitude_mm / 1e3
-    return TwinTask(
-        lab=lab.LAB_ID,
-        rig_factory=lambda seed, dt: VirtualLinearFlexibleJointRig(seed=seed, sample_time_s=dt),
-        sensors=("x_c", "x_2"), sensor_scales=(lab.X_C_LIMIT_M, amplitude),
-        position="x_2", deflection=("x_c", "x_2"), setpoint=config.setpoint(),
-        duration_s=config.tracking_duration_s, settling_band=config.settling_band,
-        limits=SafetyLimits({"x_c": lab.X_C_LIMIT_M}), tracking_scale=amplitude,
-        deflection_scale=float("inf"), voltage_scale=_limit(lab.SPECS, "voltage"),
-        specs=tuple(lab.SPECS))
-
-
-def _limit(specs, key: str) -> float:
-    return float(next(s.limit for s in specs if s.key == key))
-
-
-#: Task builders by lab id.
-TASKS: dict[str, Callable[[], TwinTask]] = {"rotary-flexible-link": _link,
-                                            "rotary-flexible-joint": _joint,
-                                            "linear-flexible-joint": _cart}
-
-
 def task(lab_id: str) -> TwinTask:
-    """The task of a lab.
+    """The task of a lab, from its contract (:class:`~flexlab.labs.base.Lab`).
+
+    The tracked position is scaled by the setpoint's amplitude and every other reading by
+    its software limit (by the amplitude when it has none); the reward's scales are the
+    amplitude and the specifications on the deflection (``inf`` when the lab has none)
+    and on the voltage.
 
     Raises
     ------
     ParameterError
         For an unknown lab id.
     """
-    from flexlab.labs import get_lab
+    from flexlab.labs.registry import load_lab
 
-    get_lab(lab_id)  # the registry's message for an unknown id
-    return TASKS[lab_id]()
+    lab = load_lab(lab_id)
+    setup = lab.config_type().tracking_setup()
+    amplitude = float(setup.setpoint.amplitude)
+    sensors = lab.linear_model(lab.nominal_parameters()).outputs
+    limits = dict(setup.limits.max_abs)
+    position = setup.position.signal
+    scales = tuple(amplitude if name == position else float(limits.get(name, amplitude))
+                   for name in sensors)
+    defl = setup.deflection
+    deflection = tuple(reversed(setup.derived[defl.signal])) if defl.signal in setup.derived \
+        else (defl.signal,)
+    spec = {s.metric: s for s in setup.specs}
+    d_spec = spec.get(setup.deflection_key)
+    return TwinTask(
+        lab=lab.id,
+        rig_factory=lambda seed, dt: lab.make_virtual_rig(seed, dt),
+        sensors=tuple(sensors), sensor_scales=scales, position=position,
+        deflection=deflection, setpoint=setup.setpoint, duration_s=setup.duration_s,
+        settling_band=setup.settling_band, limits=setup.limits, tracking_scale=amplitude,
+        deflection_scale=d_spec.limit / defl.scale if d_spec else float("inf"),
+        voltage_scale=float(spec["max_abs_voltage_V"].limit), specs=tuple(setup.specs))

@@ -132,6 +132,11 @@ class Lab:
         ``(results) -> list[str]``: a few terminal lines from the JSON-ready results.
     build_report : callable
         ``(result, *, figures_dir) -> Report``: the report with its figures written.
+    default_design : callable
+        ``(params) -> LabDesign``: the design the procedure makes on a model with
+        ``params``, and the lab's runtime controller for it (no experiment).
+    reference_states : tuple of str
+        The states the setpoint enters (``x_d = r * sum(e_i)``).
     tuning_problem : callable, optional
         ``(params) -> TuningProblem``: makes ``flexlab tune`` work for the lab.
     simulate_design : callable, optional
@@ -161,6 +166,8 @@ class Lab:
     check_config: Callable[[Any], None]
     summary_lines: Callable[[Mapping[str, Any]], list[str]]
     build_report: Callable[..., Any]
+    default_design: Callable[[ParameterSet], Any]
+    reference_states: tuple[str, ...]
     tuning_problem: Callable[..., Any] | None = None
     simulate_design: Callable[..., dict[str, Any]] | None = None
     beam_parameters: Callable[[], ParameterSet] | None = None

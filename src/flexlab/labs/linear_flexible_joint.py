@@ -31,7 +31,7 @@ from flexlab.errors import DesignError, RigError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
-from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
+from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.params.core import ParameterSet
 from flexlab.params.ip02 import IP02_IO, linear_flexible_joint_nominal
@@ -67,6 +67,8 @@ DEFAULT_LQI_Q = (1e4, 1e6, 0.0, 1e3, 1e8)
 DEFAULT_LQI_R = 0.5
 
 LQR_LAW = "u = K (x_ref - x), x_ref = [x_d, x_d, 0, 0]"
+#: The states the load cart's setpoint enters: x_ref = [x_d, x_d, 0, 0].
+REFERENCE_STATES = ("x_c", "x_2")
 LQI_LAW = "u = K (x_ref - x) + Ki integral(x_d - x_2) dt"
 
 
@@ -194,6 +196,31 @@ def feedback(gain, config: LinearFlexibleJointConfig, *, sample_time_s: float,
         derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, max_voltage_V=max_voltage_V,
         integral_band=config.integral_band_mm / 1e3 if integral_gain else None,
         reset_on_setpoint_change=reset_on_setpoint_change)
+
+
+def default_design(params: ParameterSet) -> LabDesign:
+    """The LQR and LQI of :func:`run_lab` on a model with ``params`` (the default weights)."""
+    config = LinearFlexibleJointConfig()
+    model = linear_model(params)
+    q, r = config.weights()
+    q5, r5 = config.lqi_weights()
+    design = lqr(model, Q=np.diag(q), R=r)
+    integral = lqi(model, Q=np.diag(q5), R=r5, output="x_2")
+
+    def factory(setpoint, dt, vmax, with_integral):
+        gain, ki = (integral.gain, integral.Ki) if with_integral else (design.gain, 0.0)
+        return feedback(gain, config, sample_time_s=dt, max_voltage_V=vmax, setpoint=setpoint,
+                        integral_gain=ki, reset_on_setpoint_change=True)
+
+    cut = tuple(float(c) for c in config.derivative_cutoff_rad_s)
+    return LabDesign(LAB.id, params, model, design, factory, lqi=integral,
+                     rule="the lab's default LQR and LQI weights (docs/labs/"
+                          "linear-flexible-joint.md)",
+                     reference_states=REFERENCE_STATES, control_law=f"{LQI_LAW}, x_ref = [x_d, "
+                     "x_d, 0, 0]",
+                     controller={"positions": ("x_c", "x_2"), "velocity": "filtered derivative",
+                                 "cutoff_rad_s": cut, "zero_at_start": (),
+                                 "integral_band_m": config.integral_band_mm / 1e3})
 
 
 def run_cart_tracking(name: str, rig: Rig, gain, config: LinearFlexibleJointConfig, *,
@@ -396,7 +423,8 @@ LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           linear_model=linear_model, oscillating_body=oscillating_body,
           make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
           procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
-          build_report=_build_report, simulate_design=simulate_design,
+          build_report=_build_report, default_design=default_design,
+          reference_states=REFERENCE_STATES, simulate_design=simulate_design,
           frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
           "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
           "0, 0], not analysed yet")

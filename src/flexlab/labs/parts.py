@@ -10,12 +10,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+from flexlab.display import short_repr
 from flexlab.jsonio import to_plain
 from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
 from flexlab.runs import Run
 
-__all__ = ["DesignPart", "IdentificationPart", "ModelPart"]
+__all__ = ["DesignPart", "IdentificationPart", "LabDesign", "ModelPart"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,3 +87,67 @@ class DesignPart:
         """The design's fields, the control law and the details."""
         return {**self.design.to_dict(), "control_law": self.control_law,
                 **to_plain(dict(self.details))}
+
+
+@dataclass(frozen=True, eq=False)
+class LabDesign:
+    """A lab's own design on one set of parameters, and the controller that applies it.
+
+    What ``flexlab run`` designs after its identification stage (``Lab.default_design``),
+    for the export, the Gymnasium policies and anyone who wants the lab's controller
+    without running the lab.
+
+    Attributes
+    ----------
+    lab : str
+        Lab id.
+    parameters : ParameterSet
+        The parameters of the design model.
+    model : LinearModel
+        The design model.
+    design : LQRDesign or PolePlacement
+        The state-feedback design (``K``; ``Q``, ``R`` for an LQR).
+    lqi : LQIDesign or None
+        The integral-action design, for a lab with an LQI stage.
+    rule : str
+        How the gain was chosen.
+    reference_states : tuple of str
+        The states the setpoint enters (``x_d = r * sum(e_i)``).
+    control_law : str
+        The law as the lab applies it.
+    controller : dict
+        How the lab's controller estimates the rates: ``positions``, ``velocity``,
+        ``cutoff_rad_s`` per position and ``zero_at_start``.
+    factory : callable
+        ``factory(setpoint, sample_time_s, max_voltage_V, integral) -> controller``: the
+        lab's runtime controller with this design (see :meth:`make_controller`).
+    """
+
+    lab: str
+    parameters: ParameterSet
+    model: LinearModel
+    design: Any
+    factory: Any
+    lqi: Any = None
+    rule: str = ""
+    reference_states: tuple[str, ...] = ()
+    control_law: str = ""
+    controller: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def gain(self) -> np.ndarray:
+        """The state-feedback gain as a 1-D array."""
+        return np.asarray(self.design.K, dtype=float).ravel()
+
+    def make_controller(self, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
+                        integral: bool = True):
+        """The lab's runtime controller tracking ``setpoint`` (one value per sample).
+
+        ``integral=False`` drops a lab's integral action (its plain LQR stage).
+        """
+        return self.factory(np.asarray(setpoint, dtype=float), sample_time_s, max_voltage_V,
+                            integral)
+
+    def __repr__(self) -> str:
+        return short_repr(self, lab=self.lab, K=self.gain, rule=self.rule,
+                          lqi=None if self.lqi is None else self.lqi.gain)

@@ -31,7 +31,7 @@ from flexlab.errors import DesignError, MissingDependencyError
 from flexlab.identify.sweep import identify_sweep
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
-from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
+from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.validation import run_validation
 from flexlab.params.core import ParameterSet
@@ -214,13 +214,39 @@ def _ripple_rms(run: Run) -> float:
 
 def feedback(gain, setup: TrackingSetup, *, sample_time_s: float, cutoff_rad_s,
              partial: bool = False, observers: bool = True) -> StateFeedback:
+    """The lab's runtime controller for ``gain`` tracking ``setup``'s setpoint."""
+    return controller(gain, setup.setpoint_samples(sample_time_s), sample_time_s=sample_time_s,
+                      cutoff_rad_s=cutoff_rad_s, partial=partial, observers=observers)
+
+
+def controller(gain, setpoint, *, sample_time_s: float, cutoff_rad_s, partial: bool = False,
+               observers: bool = True) -> StateFeedback:
     """The lab's runtime controller: velocities from high-gain observers (or, with
     ``observers=False``, first-order filtered derivatives at the same bandwidths)."""
     estimators = ([HighGainObserver(sample_time_s=sample_time_s, cutoff_rad_s=float(c))
                    for c in cutoff_rad_s] if observers else None)
-    return StateFeedback(gain, positions=POSITIONS, setpoint=setup.setpoint_samples(sample_time_s),
+    return StateFeedback(gain, positions=POSITIONS, setpoint=setpoint,
                          sample_time_s=sample_time_s, derivative_cutoff_rad_s=cutoff_rad_s,
                          partial=partial, velocity_estimators=estimators)
+
+
+def default_design(params: ParameterSet) -> LabDesign:
+    """The design of :func:`run_lab` on a model with ``params``: the configured poles."""
+    config = RotaryFlexibleJointConfig()
+    model = linear_model(params)
+    placed = place(model, poles=config.desired_poles())
+    cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
+
+    def factory(setpoint, dt, vmax, integral):
+        return controller(placed.gain, setpoint, sample_time_s=dt, cutoff_rad_s=cut)
+
+    return LabDesign(LAB.id, params, model, placed, factory,
+                     rule=f"poles placed: zeta {config.zeta:g}, wn {config.wn:g} rad/s, extra "
+                          f"{', '.join(f'{p:g}' for p in config.extra_poles)} "
+                          "(workbook 001 sec. 3.1)",
+                     reference_states=("theta",), control_law=CONTROL_LAW,
+                     controller={"positions": POSITIONS, "velocity": "high-gain observer",
+                                 "cutoff_rad_s": cut, "zero_at_start": ()})
 
 
 @dataclass(frozen=True, eq=False)
@@ -373,4 +399,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           linear_model=linear_model, oscillating_body=oscillating_body,
           make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
           procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
-          build_report=_build_report, frequency_analysis=True)
+          build_report=_build_report, default_design=default_design,
+          reference_states=("theta",), frequency_analysis=True)

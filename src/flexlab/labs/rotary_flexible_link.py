@@ -27,7 +27,7 @@ from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.identify.free_oscillation import identify_free_oscillation
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
-from flexlab.labs.parts import DesignPart, IdentificationPart, ModelPart
+from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
@@ -151,7 +151,15 @@ def check_config(config: RotaryFlexibleLinkConfig) -> None:
 def feedback(gain, setup: TrackingSetup, *, sample_time_s: float, derivative_cutoff_rad_s,
              partial: bool = False) -> StateFeedback:
     """The lab's runtime controller for ``gain`` tracking ``setup``'s setpoint."""
-    return StateFeedback(gain, positions=POSITIONS, setpoint=setup.setpoint_samples(sample_time_s),
+    return controller(gain, setup.setpoint_samples(sample_time_s), sample_time_s=sample_time_s,
+                      derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial)
+
+
+def controller(gain, setpoint, *, sample_time_s: float, derivative_cutoff_rad_s,
+               partial: bool = False) -> StateFeedback:
+    """The lab's runtime controller for ``gain`` tracking ``setpoint`` (one value a sample):
+    filtered derivatives, the gauge zeroed on its first reading."""
+    return StateFeedback(gain, positions=POSITIONS, setpoint=setpoint,
                          sample_time_s=sample_time_s,
                          derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial,
                          zero_at_start=ZERO_AT_START)
@@ -277,6 +285,28 @@ def _design(model: LinearModel, params: ParameterSet, config: RotaryFlexibleLink
                                           if t.blocking}}})
 
 
+def default_design(params: ParameterSet) -> LabDesign:
+    """The design of :func:`run_lab` on a model with ``params`` (no experiment).
+
+    Weights tuned to the specifications on the model with the lab's margin and fallbacks,
+    robust to +-10 % in ``Ks`` (the lab uses 2 % around an identified ``Ks``).
+    """
+    config = RotaryFlexibleLinkConfig()
+    model = linear_model(params)
+    part = _design(model, params, config, 1e-3, user_ks=True)
+    cut = tuple(float(c) for c in config.derivative_cutoff_rad_s)
+    gain = part.design.gain
+
+    def factory(setpoint, dt, vmax, integral):
+        return controller(gain, setpoint, sample_time_s=dt, derivative_cutoff_rad_s=cut)
+
+    return LabDesign(LAB.id, params, model, part.design, factory,
+                     rule=part.details["weights"]["rule"], reference_states=("theta",),
+                     control_law=CONTROL_LAW,
+                     controller={"positions": POSITIONS, "velocity": "filtered derivative",
+                                 "cutoff_rad_s": cut, "zero_at_start": ZERO_AT_START})
+
+
 def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
             progress: Callable[[str], None] | None = None) -> LabResult:
@@ -371,5 +401,6 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_meth
           oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
           real_rig_factory=real_rig_factory, procedure=run_lab, check_config=check_config,
           summary_lines=summary_lines, build_report=_build_report,
+          default_design=default_design, reference_states=("theta",),
           tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
           frequency_analysis=True)
