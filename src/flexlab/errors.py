@@ -34,5 +34,15 @@ class RigError(FlexlabError, RuntimeError):
     """A rig could not be opened or stopped an experiment."""
 
 
+class RigStop(RigError):
+    """A rig ended a run for safety (a soft limit, a missed deadline, its watchdog).
+
+    The rig has already left the motor at 0 V when it raises this;
+    :func:`flexlab.rigs.loop.run_experiment` ends the run there, keeps the samples
+    recorded so far and sets ``meta["stop_reason"]`` from the message, as for a
+    reading beyond a software limit.
+    """
+
+
 class MissingDependencyError(FlexlabError, ImportError):
     """An optional dependency needed for the requested feature is not installed."""

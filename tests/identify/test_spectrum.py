@@ -53,8 +53,10 @@ def test_bad_records():
     with pytest.raises(DataError, match="at least 16 samples"):
         amplitude_spectrum(np.arange(5.0), np.arange(5.0))
     t = np.arange(100) * 1e-3
-    t[50:] += 1e-4
-    with pytest.raises(DataError, match="not evenly sampled"):
+    t[50:] += 1e-4  # one late sample: resampled onto the grid, and the spectrum says so
+    assert power_spectrum(t, np.sin(t)).timebase.missing_samples == 0
+    t = np.delete(np.arange(200) * 1e-3, np.arange(60, 80))  # 20 samples lost in a row
+    with pytest.raises(DataError, match="a gap of 21 ms at t = 0.059 s .20 missing samples"):
         power_spectrum(t, np.sin(t))
     with pytest.raises(DataError, match="n_fft must be a power of two"):
         power_spectrum(np.arange(100) * 1e-3, np.sin(np.arange(100.0)), n_fft=100)

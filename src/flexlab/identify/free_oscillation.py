@@ -19,12 +19,13 @@ metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from flexlab.errors import DataError, ParameterError, SpecificationError
+from flexlab.timebase import Timebase, resample_to_grid
 
 Polarity = Literal["positive", "negative", "both"]
 Kind = Literal["rotary", "translational"]
@@ -60,6 +61,8 @@ class OscillationPeaks:
     release_time_s: float
     polarity: str
     stop_reason: str
+    #: How an unevenly sampled record was put on a grid (``None``: it was even).
+    timebase: Timebase | None = None
 
     @property
     def n_periods(self) -> float:
@@ -95,6 +98,8 @@ class FreeOscillationResult:
     method: str
     kind: str = "rotary"
     polarity: str = "positive"
+    #: How an unevenly sampled record was put on a grid (``None``: it was even).
+    timebase: Timebase | None = None
 
     # unit-named views; the unit follows from what ``inertia`` was (kg m^2 or kg)
     stiffness_Nm_per_rad = property(lambda self: self.stiffness, doc="J omega_n^2 (N m/rad).")
@@ -131,6 +136,8 @@ class FreeOscillationResult:
                     damping_name: self.damping, f"offset_{unit}": self.offset,
                     "peak_times_s": self.peak_times_s.tolist(),
                     f"peak_values_{unit}": self.peak_values.tolist()})
+        if self.timebase is not None:
+            out["timebase"] = self.timebase.to_dict()
         return out
 
 
@@ -214,6 +221,9 @@ def find_oscillation_peaks(
     if stop_s is not None:
         keep &= t < stop_s
     t, x = t[keep], x[keep]
+    # a real clock's jitter or a few lost samples: back onto the grid (flexlab.timebase)
+    t, (x,), timebase = resample_to_grid(t, x, what=repr(name))
+    timebase = timebase if timebase.resampled else None
 
     def none_found(reason: str, off: float = np.nan) -> OscillationPeaks:
         nothing = np.array([], dtype=int)
@@ -286,7 +296,7 @@ def find_oscillation_peaks(
             continue
         break
     return OscillationPeaks(np.asarray(kept, dtype=int), _frozen(times), _frozen(values),
-                            center, noise, period, float(t[release]), polarity, reason)
+                            center, noise, period, float(t[release]), polarity, reason, timebase)
 
 
 def identify_free_oscillation(
@@ -377,8 +387,9 @@ def identify_free_oscillation(
             f"amplitude ratio {amplitude[0] / amplitude[-1]:.4f} over {n_periods:g} periods); "
             "make sure the system was released and nothing drives it, then record again")
     period = float(peaks.times_s[-1] - peaks.times_s[0]) / n_periods
-    return _result(delta, period, inertia, n_periods, peaks.times_s, peaks.values,
-                   peaks.offset, method, kind, polarity)
+    result = _result(delta, period, inertia, n_periods, peaks.times_s, peaks.values,
+                     peaks.offset, method, kind, polarity)
+    return replace(result, timebase=peaks.timebase) if peaks.timebase else result
 
 
 def identify_two_peaks(p1: float, p2: float, period_s: float, *,

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexlab.errors import DataError
+from flexlab.timebase import Timebase, resample_to_grid
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class Spectrum:
     n_fft: int
     n_samples: int
     sample_time_s: float
+    #: How the record was put on an even grid (``None``: it was evenly sampled).
+    timebase: Timebase | None = None
 
     @property
     def resolution_Hz(self) -> float:
@@ -55,7 +58,7 @@ class SpectralPeak:
         return 2.0 * np.pi * self.frequency_Hz
 
 
-def _prepare(time, signal) -> tuple[np.ndarray, float]:
+def _prepare(time, signal) -> tuple[np.ndarray, float, Timebase | None]:
     t = np.asarray(time, dtype=float)
     y = np.asarray(signal, dtype=float)
     if t.shape != y.shape or t.ndim != 1:
@@ -65,12 +68,11 @@ def _prepare(time, signal) -> tuple[np.ndarray, float]:
         raise DataError(f"a spectrum needs at least 16 samples; got {t.size}")
     if not np.all(np.isfinite(y)):
         raise DataError("the signal contains NaN or infinite values; remove or fill them first")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
+    if np.any(np.diff(t) <= 0):
         raise DataError("time is not strictly increasing")
-    if np.ptp(dt) > 1e-6 * np.mean(dt) + 1e-12:
-        raise DataError("the record is not evenly sampled; resample it to a fixed step first")
-    return y - y.mean(), float(np.mean(dt))
+    # a real clock's jitter or a few lost samples: back onto the grid (flexlab.timebase)
+    t, (y,), timebase = resample_to_grid(t, y, what="the spectrum's record")
+    return y - y.mean(), float(np.mean(np.diff(t))), timebase if timebase.resampled else None
 
 
 def amplitude_spectrum(time, signal) -> Spectrum:
@@ -84,12 +86,12 @@ def amplitude_spectrum(time, signal) -> Spectrum:
     >>> round(float(s.values.max()), 6), float(s.frequency_Hz[s.values.argmax()])
     (2.0, 50.0)
     """
-    y, dt = _prepare(time, signal)
+    y, dt, timebase = _prepare(time, signal)
     n = y.size
     Y = np.fft.rfft(y)
     amp = np.abs(Y) / n
     amp[1:(n + 1) // 2] *= 2.0  # interior bins carry the negative frequencies too
-    return Spectrum(np.fft.rfftfreq(n, dt), amp, "amplitude", n, n, dt)
+    return Spectrum(np.fft.rfftfreq(n, dt), amp, "amplitude", n, n, dt, timebase)
 
 
 def power_spectrum(time, signal, *, n_fft: int | None = None) -> Spectrum:
@@ -102,7 +104,7 @@ def power_spectrum(time, signal, *, n_fft: int | None = None) -> Spectrum:
     n_fft : int, optional
         FFT length; default the next power of two at or above the record length.
     """
-    y, dt = _prepare(time, signal)
+    y, dt, timebase = _prepare(time, signal)
     n = y.size
     if n_fft is None:
         n_fft = 1 << int(np.ceil(np.log2(n)))
@@ -113,7 +115,7 @@ def power_spectrum(time, signal, *, n_fft: int | None = None) -> Spectrum:
     S = np.abs(Y) ** 2 / n
     P = 2.0 * S[: n_fft // 2]
     f = np.arange(n_fft // 2) / (n_fft * dt)
-    return Spectrum(f, P, "power", n_fft, n, dt)
+    return Spectrum(f, P, "power", n_fft, n, dt, timebase)
 
 
 def spectrum_peaks(spectrum: Spectrum, *, count: int = 3, min_frequency_Hz: float = 0.0,

@@ -71,6 +71,8 @@ class SweepIdentification:
             "spectrum_unit": "rad^2",
             "peaks": [{"frequency_Hz": p.frequency_Hz, "frequency_rad_s": p.frequency_rad_s,
                        "power": p.value} for p in self.peaks],
+            "timebase": (self.spectrum.timebase.to_dict() if self.spectrum.timebase else
+                         "evenly sampled; used as recorded"),
         }
 
 
