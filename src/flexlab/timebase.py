@@ -15,8 +15,8 @@ The rule (:func:`resample_to_grid`):
    one), more than :data:`MAX_MISSING_FRACTION` of the grid points without a sample,
    or one gap longer than :data:`MAX_GAP_SAMPLES` steps make the record unusable;
 4. an accepted record is linearly interpolated onto ``t0 + k dt``, one point per grid
-   point from the first sample's to the last one's, and the :class:`Timebase` records the jitter, the missing samples
-   and the largest gap.
+   point from the first sample's to the last one's, and the :class:`Timebase`
+   records the jitter, the missing samples and the largest gap.
 
 The grid points of step 3 come from the record's own step, fitted by least squares
 (a host clock runs a few ppm off the board's: over a minute at 1 kHz that is a few

@@ -1,12 +1,21 @@
 import math
+import os
+import signal
+import threading
 
 import numpy as np
 import pytest
 
 from flexlab.control import OpenLoop
+from flexlab.errors import RigError, RigStop
 from flexlab.params import rotary_flexible_link_nominal
 from flexlab.plants.rotary_flexible_link import linear_model
-from flexlab.rigs.loop import ExperimentInterrupted, SafetyLimits, run_experiment
+from flexlab.rigs.loop import (
+    ExperimentFailed,
+    ExperimentInterrupted,
+    SafetyLimits,
+    run_experiment,
+)
 from flexlab.rigs.model_rig import LinearModelRig
 
 
@@ -120,3 +129,132 @@ def test_non_finite_controller_output_stops_with_zero_volts():
     assert run.time.size == 6 and run["voltage"][-1] == 0.0
     assert run.meta["stop_reason"].startswith("stopped at t = 0.005 s: the controller's output "
                                               "is not finite")
+
+
+# --- stop signals, rig stops and failures, streaming -------------------------------------
+class SignallingRig(ScriptedRig):
+    """Sends itself a signal while reading sample ``at`` (as a kill from a shell would)."""
+
+    def __init__(self, signum, at):
+        super().__init__([0.0])
+        self.signum, self.at = signum, at
+
+    def read(self):
+        if self.k == self.at:
+            os.kill(os.getpid(), self.signum)
+        return super().read()
+
+
+@pytest.mark.parametrize(("signum", "code", "reason"), [
+    (signal.SIGINT, 130, "interrupted by the user; output set to 0 V"),
+    (signal.SIGTERM, 143, "stopped by SIGTERM; output set to 0 V"),
+    (signal.SIGHUP, 129, "stopped by SIGHUP; output set to 0 V"),
+])
+def test_a_stop_signal_is_a_flag_read_every_sample(signum, code, reason):
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    rig = SignallingRig(signum, at=30)
+    with pytest.raises(ExperimentInterrupted) as err:
+        run_experiment(rig, OpenLoop(np.full(100, 3.0)), duration_s=0.1)
+    # sample 30 was finished with its voltage; before sample 31 the loop set 0 V
+    assert err.value.run.time.size == 31 and rig.written[-2:] == [(31, 0.0), ("exit", 0.0)]
+    assert err.value.exit_code == code and err.value.signum == signum
+    assert err.value.run.meta["stop_reason"] == reason
+    assert {s: signal.getsignal(s) for s in before} == before  # handlers given back
+
+
+def test_no_interrupt_is_lost_or_printed_as_ignored(capfd):
+    """Ctrl-C from outside, landing anywhere (a destructor run by the collector), stops the run."""
+
+    class Litter:
+        def __init__(self):
+            self.me = self  # a cycle: freed by the collector, which calls __del__
+
+        def __del__(self):
+            sum(range(300))  # most of the loop's time is spent here
+
+    class Littering(OpenLoop):
+        def step(self, k, readings):
+            for _ in range(60):
+                Litter()
+            return super().step(k, readings)
+
+    for delay in (0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17):
+        rig = ScriptedRig([0.0])
+        timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            with pytest.raises(ExperimentInterrupted):
+                run_experiment(rig, Littering(np.ones(100_000)), duration_s=100.0)
+        finally:
+            timer.join()
+        assert rig.voltage_V == 0.0
+    assert "Exception ignored" not in capfd.readouterr().err
+
+
+class FailingRig(ScriptedRig):
+    def __init__(self, error, at):
+        super().__init__([0.0])
+        self.error, self.at = error, at
+
+    def read(self):
+        if self.k == self.at:
+            raise self.error
+        return super().read()
+
+
+def test_a_rig_stop_ends_the_run_like_a_limit_and_keeps_the_data():
+    rig = FailingRig(RigStop("a sample was 51.0 ms late"), at=40)
+    run = run_experiment(rig, OpenLoop(np.full(100, 2.0)), duration_s=0.1)
+    assert run.time.size == 40 and np.all(run["voltage"] == 2.0)
+    assert run.meta["stop_reason"] == ("stopped at t = 0.040 s: a sample was 51.0 ms late; "
+                                       "output set to 0 V")
+    assert rig.written[-1] == ("exit", 0.0)
+
+
+def test_a_rig_error_mid_run_carries_the_partial_run():
+    rig = FailingRig(RigError("cannot read the board: USB device removed"), at=25)
+    with pytest.raises(ExperimentFailed, match="^cannot read the board: USB device removed$") as e:
+        run_experiment(rig, OpenLoop(np.full(100, 2.0)), duration_s=0.1)
+    assert isinstance(e.value, RigError) and e.value.run.time.size == 25
+    assert rig.written[-1] == ("exit", 0.0)
+
+
+class ListSink:
+    def __init__(self, fail_at=None):
+        self.begun, self.rows, self.ended, self.fail_at = None, [], None, fail_at
+
+    def begin(self, info):
+        self.begun = dict(info)
+
+    def append(self, time_s, values):
+        if self.fail_at is not None and len(self.rows) == self.fail_at:
+            raise OSError("No space left on device")
+        self.rows.append((time_s, dict(values)))
+
+    def end(self, info):
+        self.ended = dict(info)
+
+
+def test_every_sample_goes_to_the_sink_and_the_sink_hears_how_the_run_ended():
+    sink = ListSink()
+    run = run_experiment(ScriptedRig([0.0]), OpenLoop(np.full(50, 1.5)), duration_s=0.05,
+                         sink=sink, meta={"stage": "demo"})
+    assert sink.begun["stage"] == "demo" and sink.begun["sample_time_s"] == 1e-3
+    assert [t for t, _ in sink.rows] == run.time.tolist()
+    assert all(v["voltage"] == 1.5 for _, v in sink.rows)
+    assert sink.ended == {"status": "complete", "stop_reason": None}
+    sink = ListSink()
+    with pytest.raises(ExperimentInterrupted):
+        run_experiment(SignallingRig(signal.SIGTERM, at=10), OpenLoop(np.ones(50)),
+                       duration_s=0.05, sink=sink)
+    assert len(sink.rows) == 11 and sink.ended["status"] == "interrupted"
+    sink = ListSink()
+    run_experiment(ScriptedRig([0.0] * 20 + [1.0]), OpenLoop(np.ones(50)), duration_s=0.05,
+                   sink=sink, limits=LIMIT)
+    assert sink.ended["status"] == "stopped"
+
+
+def test_a_failing_sink_does_not_stop_the_run():
+    run = run_experiment(ScriptedRig([0.0]), OpenLoop(np.ones(50)), duration_s=0.05,
+                         sink=ListSink(fail_at=7))
+    assert run.time.size == 50 and run.meta["stream_error"] == "No space left on device"

@@ -9,19 +9,32 @@ not in the rigs, so that a real unit gets exactly the protection the twin gets:
   non-finite controller output sets
   the output to 0 V **from that very sample**, stops the run and keeps the data;
 * on any exception and on Ctrl-C the rig's context manager leaves the motor at
-  0 V; Ctrl-C raises :class:`ExperimentInterrupted` carrying the partial run.
+  0 V; Ctrl-C raises :class:`ExperimentInterrupted` carrying the partial run;
+* SIGINT, SIGTERM and SIGHUP only set a flag while a run goes on
+  (:mod:`flexlab.rigs.interrupts`), checked every sample: 0 V, then
+  :class:`ExperimentInterrupted` with the partial run and the signal's exit code;
+* a rig may end a run itself with :class:`~flexlab.errors.RigStop` (a missed
+  deadline, its watchdog, a limit of its wiring): the run ends there like a limit stop;
+  any other :class:`~flexlab.errors.RigError` becomes :class:`ExperimentFailed`
+  carrying the partial run;
+* with ``sink=`` every sample is also handed to the sink as it is recorded (streamed
+  to disk by :class:`~flexlab.rigs.sink.StreamSink`).
 """
 
 from __future__ import annotations
 
 import math
+import signal
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
+from flexlab.errors import RigError, RigStop
 from flexlab.rigs.base import Rig
+from flexlab.rigs.interrupts import Interrupted, StopRequest, signal_name, stop_signals
 from flexlab.runs import SIGNAL_UNITS, Run
 
 
@@ -62,18 +75,41 @@ def _show(name: str, value: float) -> str:
     return f"{value:.4g} {unit}" if unit else f"{value:.4g}"
 
 
-class ExperimentInterrupted(KeyboardInterrupt):
-    """Ctrl-C during an experiment; ``run`` holds the data recorded so far."""
+class ExperimentInterrupted(Interrupted):
+    """Ctrl-C, SIGTERM or SIGHUP during an experiment; ``run`` holds the data recorded so far.
 
-    def __init__(self, run: Run) -> None:
-        super().__init__("experiment interrupted; motor at 0 V")
+    A :class:`KeyboardInterrupt` (through :class:`~flexlab.rigs.interrupts.Interrupted`);
+    ``signum`` is the signal and ``exit_code`` the status to exit with (130, 143, 129).
+    """
+
+    def __init__(self, run: Run, signum: int = signal.SIGINT) -> None:
+        super().__init__(signum, f"experiment interrupted by {signal_name(signum)}; "
+                                 "motor at 0 V")
         self.run = run
+
+
+class ExperimentFailed(RigError):
+    """The rig failed during an experiment (a HIL error, ...); ``run`` holds the data so far."""
+
+    def __init__(self, message: str, run: Run) -> None:
+        super().__init__(message)
+        self.run = run
+
+
+class Sink(Protocol):
+    """Where the loop streams samples during a run (:class:`flexlab.rigs.sink.StreamSink`)."""
+
+    def begin(self, info: Mapping[str, Any]) -> None: ...
+
+    def append(self, time_s: float, values: Mapping[str, float]) -> None: ...
+
+    def end(self, info: Mapping[str, Any]) -> None: ...
 
 
 def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                    experiment: str = "closed_loop", limits: SafetyLimits | None = None,
                    prepare_options: Mapping[str, Any] | None = None,
-                   meta: Mapping[str, Any] | None = None) -> Run:
+                   meta: Mapping[str, Any] | None = None, sink: Sink | None = None) -> Run:
     """Run ``controller`` on ``rig`` for ``duration_s`` seconds.
 
     Parameters
@@ -92,12 +128,24 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         Options for ``rig.prepare``.
     meta : mapping, optional
         Extra provenance to record.
+    sink : Sink, optional
+        Receives every sample as it is recorded (e.g. a
+        :class:`~flexlab.rigs.sink.StreamSink` writing it to disk) and, at the end, how
+        the run ended; a sink that fails does not stop the run (``meta["stream_error"]``).
 
     Returns
     -------
     Run
         ``time``, the readings, ``voltage`` (applied), and the controller's
-        signals; ``meta["stop_reason"]`` is set when a limit stopped the run.
+        signals; ``meta["stop_reason"]`` is set when a limit, or the rig
+        (:class:`~flexlab.errors.RigStop`), stopped the run.
+
+    Raises
+    ------
+    ExperimentInterrupted
+        On SIGINT, SIGTERM or SIGHUP (checked every sample), with the partial run.
+    ExperimentFailed
+        When the rig raises a :class:`~flexlab.errors.RigError`, with the partial run.
     """
     if not duration_s > 0:
         raise ValueError(f"duration must be positive; got {duration_s}")
@@ -107,14 +155,22 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
     log: dict[str, list[float]] = {}
     times: list[float] = []
     stop_reason = None
+    status = "complete"
     vmax = rig.max_voltage_V
+    stream_error: list[str] = []
 
-    def record(k: int, values: Mapping[str, float]) -> None:
+    def record(k: int, time_s: float, values: Mapping[str, float]) -> None:
+        times.append(time_s)
         for key, val in values.items():
             col = log.get(key)
             if col is None:  # a signal that appears late is padded with NaN before it
                 col = log[key] = [math.nan] * k
             col.append(val)
+        if sink is not None and not stream_error:
+            try:
+                sink.append(time_s, values)
+            except Exception as exc:  # the run matters more than its copy on disk
+                stream_error.append(str(exc))
 
     def finish() -> Run:
         length = len(times)
@@ -122,6 +178,8 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         info = {"experiment": experiment, "sample_time_s": dt, "duration_s": duration_s,
                 "rig": rig.provenance(), "stop_reason": stop_reason, **(meta or {})}
         info["lab"] = rig.lab
+        if stream_error:
+            info["stream_error"] = stream_error[0]
         return Run(np.asarray(times), signals, info)
 
     # a real rig may run late: it says when each sample was read; the twins keep k * dt
@@ -130,34 +188,70 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
     def clock(k: int) -> float:
         return rig_clock() if rig_clock is not None else k * dt
 
+    def interrupted(stop: StopRequest) -> ExperimentInterrupted:
+        nonlocal stop_reason, status
+        signum = stop.signum or signal.SIGINT
+        stop_reason = ("interrupted by the user; output set to 0 V" if signum == signal.SIGINT
+                       else f"stopped by {signal_name(signum)}; output set to 0 V")
+        status = "interrupted"
+        return ExperimentInterrupted(finish(), signum)
+
     controller.reset()
-    with rig:
-        rig.prepare(experiment, **dict(prepare_options or {}))
+    with stop_signals() as stop:  # SIGINT, SIGTERM, SIGHUP: a flag read every sample
         try:
-            for k in range(n):
-                readings = rig.read()
-                problem = limits.violation(readings)
-                if problem is not None:
+            with rig:
+                rig.prepare(experiment, **dict(prepare_options or {}))
+                if sink is not None:
+                    sink.begin({"experiment": experiment, "sample_time_s": dt, "lab": rig.lab,
+                                "duration_s": duration_s, **(meta or {})})
+                k = 0
+                try:
+                    for k in range(n):
+                        if stop:
+                            rig.write(0.0)
+                            raise interrupted(stop)
+                        readings = rig.read()
+                        problem = limits.violation(readings)
+                        if problem is not None:
+                            rig.write(0.0)
+                            stop_reason = (f"stopped at t = {k * dt:.3f} s: {problem}; "
+                                           "output set to 0 V")
+                            record(k, clock(k), {**readings, "voltage": 0.0})
+                            break
+                        demand, extra = controller.step(k, readings)
+                        if not math.isfinite(demand):
+                            rig.write(0.0)
+                            stop_reason = (f"stopped at t = {k * dt:.3f} s: the controller's "
+                                           f"output is not finite ({demand}); output set to 0 V")
+                            record(k, clock(k), {**readings, **extra, "voltage": 0.0})
+                            break
+                        applied = min(max(demand, -vmax), vmax)
+                        rig.write(applied)
+                        record(k, clock(k), {**readings, **extra, "voltage": applied})
+                        rig.wait()
+                except RigStop as exc:  # the rig has set 0 V itself (it may refuse writes)
+                    stop_reason = f"stopped at t = {k * dt:.3f} s: {exc}; output set to 0 V"
+                except ExperimentInterrupted:
+                    raise
+                except KeyboardInterrupt:  # raised by something else than our handler
+                    stop.set(getattr(sys.exc_info()[1], "signum", signal.SIGINT))
                     rig.write(0.0)
-                    stop_reason = f"stopped at t = {k * dt:.3f} s: {problem}; output set to 0 V"
-                    times.append(clock(k))
-                    record(k, {**readings, "voltage": 0.0})
-                    break
-                demand, extra = controller.step(k, readings)
-                if not math.isfinite(demand):
-                    rig.write(0.0)
-                    stop_reason = (f"stopped at t = {k * dt:.3f} s: the controller's output is not "
-                                   f"finite ({demand}); output set to 0 V")
-                    times.append(clock(k))
-                    record(k, {**readings, **extra, "voltage": 0.0})
-                    break
-                applied = min(max(demand, -vmax), vmax)
-                rig.write(applied)
-                times.append(clock(k))
-                record(k, {**readings, **extra, "voltage": applied})
-                rig.wait()
-        except KeyboardInterrupt:
-            rig.write(0.0)
-            stop_reason = "interrupted by the user; output set to 0 V"
-            raise ExperimentInterrupted(finish()) from None
+                    raise interrupted(stop) from None
+                if stop_reason is not None:
+                    status = "stopped"
+        except (ExperimentInterrupted, ExperimentFailed):
+            raise
+        except RigError as exc:  # a HIL error mid-run, or on closing: keep what was measured
+            status = "failed"
+            raise ExperimentFailed(str(exc), finish()) from exc
+        finally:
+            if sink is not None:
+                try:
+                    sink.end({"status": status if sys.exc_info()[0] is None or
+                              status != "complete" else "failed",
+                              "stop_reason": stop_reason})
+                except Exception as exc:
+                    stream_error.append(str(exc))
+        if stop:  # a signal while the rig was being closed
+            raise interrupted(stop)
     return finish()
