@@ -100,6 +100,8 @@ class Plant:
         self.experiments: list[tuple[str, dict]] = []
         self.motor_V = 0.0
         self.volts: list[float] = []  # the motor's voltage over each tick, in order
+        self.later: list[tuple[float, str, float]] = []  # (time into the run, sensor, amount)
+        self.run_time = 0.0
 
     def begin_run(self) -> None:
         """A task starts: what the person set up happens now (a twin ``prepare``)."""
@@ -109,6 +111,7 @@ class Plant:
                 self.base[name] += now["x_c"] if name == "x_2" else now[name]
         experiment, options = self.pending or ("open_loop", {})
         self.pending = None
+        self.run_time = 0.0
         self.twin.prepare(experiment, **options)
         self.experiments.append((experiment, dict(options)))
 
@@ -118,6 +121,10 @@ class Plant:
         self.volts.append(motor_V)
         self.twin.write(motor_V)
         self.twin.wait()
+        self.run_time += self.sample_time_s
+        for item in [x for x in self.later if x[0] <= self.run_time]:
+            self.later.remove(item)  # the person's hand, part way through the run
+            self.held[item[1]] = self.held.get(item[1], 0.0) + item[2]
 
     def physical(self) -> dict[str, float]:
         """The sensors' true readings (SI) with the person's hands included."""
@@ -143,6 +150,8 @@ class SimulatedPerson:
     def __init__(self, bench: Bench) -> None:
         self.bench = bench
         self.asked: list[str] = []
+        self.moved = 1.0  # how much of a requested hand movement the person makes
+        self.ruler_mm = 0.0
 
     def __call__(self, step) -> Any:
         self.asked.append(step.key)
@@ -158,16 +167,22 @@ class SimulatedPerson:
             plant.pending = ("closed_loop", {"disturbance_N": float(d.get("force_N", 2.0)),
                                              "disturbance_start_s": float(d.get("at_s", 0.5)),
                                              "disturbance_width_s": float(d.get("width_s", 0.2))})
-        elif key in ("check.rest", "linear.ruler_start"):
+        elif key == "check.rest":
             plant.held.clear()
+        elif key == "linear.ruler_start":
+            moved = 0.97 * float(d.get("distance_mm", 100.0))  # not quite what was asked
+            plant.later += [(2.0, "x_c", moved / 1e3), (2.0, "x_2", moved / 1e3)]
+            self.ruler_mm = round(moved * 2) / 2  # read on the ruler to half a millimetre
+        elif key == "check.release":
+            for name in ("alpha", "x_2"):  # let go of what springs back
+                plant.held.pop(name, None)
         elif key == "check.move":
-            amount = float(d["amount"])
-            plant.held[d["signal"]] = plant.held.get(d["signal"], 0.0) + amount
-            if d["signal"] == "x_c" and "x_2" in plant.held:  # the load cart goes along
-                plant.held["x_2"] += amount
+            amount = self.moved * float(d["amount"])
+            plant.later.append((1.0, d["signal"], amount))
+            if d["signal"] == "x_c":  # the load cart goes along with the motorized one
+                plant.later.append((1.0, "x_2", amount))
         elif key == "linear.ruler":
-            plant.held["x_2"] = plant.held.get("x_2", 0.0) + float(d["distance_mm"]) / 1e3
-            return float(d["distance_mm"])  # what the person reads on the ruler
+            return self.ruler_mm
         elif key == "link.gauge_ruler":
             deflection = float(d["tip_mm"]) / 1e3 / plant.twin.true_parameters.Ll
             plant.held["alpha"] = deflection * plant.twin.true_parameters.gauge_gain

@@ -43,6 +43,7 @@ __all__ = [
     "gauss_legendre",
     "modal_integrals",
     "mode_shape",
+    "mode_shape_eq125",
     "mode_shapes",
     "natural_frequencies",
     "node_positions",
@@ -151,6 +152,27 @@ def mode_shape(x: float | np.ndarray, beta_l: float, length: float = 1.0,
     value = (a_grow * np.exp(z - b) + (-1.0) ** k * 0.5 * (1.0 + s) * np.exp(-z)
              - np.cos(z + shift) + s * np.sin(z + shift))
     return beta**k * value
+
+
+def mode_shape_eq125(x: float | np.ndarray, beta_l: float, length: float = 1.0) -> np.ndarray:
+    """Lab 003 eq. 1.25 as printed: ``[cosh bx - cos bx] + r [sin bx - sinh bx]``.
+
+    ``r = (cos bL + cosh bL) / (sin bL + sinh bL)``.  On a root of the frequency equation
+    it equals :func:`mode_shape` (the two forms of the coefficient agree there); for any
+    other ``beta L`` -- one found from a *measured* frequency, as the lab asks for its
+    experimental shapes -- it is the lab's own expression.  Fine for the first few modes.
+
+    Examples
+    --------
+    >>> root = float(clamped_free_roots(2)[1])
+    >>> bool(np.allclose(mode_shape_eq125([0.3, 0.8], root), mode_shape([0.3, 0.8], root)))
+    True
+    """
+    length = _check_positive("length", length)
+    b = float(beta_l)
+    z = b / length * np.asarray(x, dtype=float)
+    r = (math.cos(b) + math.cosh(b)) / (math.sin(b) + math.sinh(b))
+    return (np.cosh(z) - np.cos(z)) + r * (np.sin(z) - np.sinh(z))
 
 
 def mode_shapes(x: float | np.ndarray, n_modes: int, length: float = 1.0,

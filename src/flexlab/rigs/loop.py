@@ -158,6 +158,7 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
     status = "complete"
     vmax = rig.max_voltage_V
     stream_error: list[str] = []
+    sink_open = False
 
     def record(k: int, time_s: float, values: Mapping[str, float]) -> None:
         times.append(time_s)
@@ -204,6 +205,7 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                 if sink is not None:
                     sink.begin({"experiment": experiment, "sample_time_s": dt, "lab": rig.lab,
                                 "duration_s": duration_s, **(meta or {})})
+                    sink_open = True
                 k = 0
                 try:
                     for k in range(n):
@@ -245,7 +247,7 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
             status = "failed"
             raise ExperimentFailed(str(exc), finish()) from exc
         finally:
-            if sink is not None:
+            if sink_open:
                 try:
                     sink.end({"status": status if sys.exc_info()[0] is None or
                               status != "complete" else "failed",

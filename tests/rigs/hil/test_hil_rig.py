@@ -282,7 +282,8 @@ def test_a_free_oscillation_keeps_the_motor_at_zero(fake_quanser):
 
 
 @pytest.mark.parametrize(("pause_s", "reason"), [
-    (0.035, r"^stopped at t = 0\.155 s: sample 31 was handed over 3\d\.\d ms late \(policy"),
+    # 28 ms less the 5 ms period: 23 ms late at least (more if the computer is busy)
+    (0.028, r"^stopped at t = 0\.155 s: sample 31 was handed over [234]\d\.\d ms late \(pol"),
     (0.08, r"^stopped at t = 0\.150 s: the board's watchdog expired \(not reloaded within 50 "
            r"ms: the program was held up 8\d\.\d ms after reading sample 30\) and had set"),
 ])

@@ -168,10 +168,14 @@ class HILBoard:
             return False
         return self.watchdog_expired
 
-    def clear_watchdog(self) -> None:
-        """Clear an expired watchdog (the outputs are writable again)."""
+    def rearm(self) -> None:
+        """After an expiry before any run: clear, 0 V, restart the watchdog, enable again."""
         self._call("cannot clear the watchdog", self._card.watchdog_clear)
         self.watchdog_expired = False
+        self.write_dac(0.0)
+        self.start_watchdog()
+        if self._lines.size:
+            self._write_lines(1)
 
     def _write_lines(self, value: int) -> None:
         self._line_buf[:] = value

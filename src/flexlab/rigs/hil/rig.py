@@ -35,6 +35,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from flexlab.bench.prompt import Prompter
+from flexlab.bench.steps import default_step
 from flexlab.errors import RigError, RigStop
 from flexlab.params.catalog import ROTARY_FLEXIBLE_LINK
 from flexlab.params.ip02 import LINEAR_FLEXIBLE_JOINT
@@ -74,13 +76,20 @@ class HILRig:
     host_clock : callable
         Seconds on the host, for measuring lateness (``time.perf_counter``; a
         simulated board may supply its own).
+    prompter : Prompter, optional
+        Asked before every experiment (:func:`flexlab.bench.steps.default_step`) unless
+        the lab's procedure has just asked in its own words (its step is pending).  The
+        board is open meanwhile with 0 V on the motor; the watchdog may expire while the
+        person gets ready, and is re-armed when they confirm.
     """
 
     def __init__(self, wiring: Wiring, *, hardware=None,
-                 host_clock: Callable[[], float] = time.perf_counter) -> None:
+                 host_clock: Callable[[], float] = time.perf_counter,
+                 prompter: Prompter | None = None) -> None:
         if not isinstance(wiring, Wiring):
             raise TypeError(f"wiring must be a Wiring; got {type(wiring).__name__}")
         self.wiring = wiring
+        self.prompter = prompter
         self.lab = wiring.lab
         self.sample_time_s = wiring.sample_time_s
         self.sensor_names = wiring.sensor_names
@@ -158,6 +167,9 @@ class HILRig:
             raise ValueError(f"unknown option(s) {', '.join(unknown)} for {experiment!r}; "
                              f"valid options: {valid}")
         board = self._require_board()
+        if self.prompter is not None and self.prompter.take_pending() is None:
+            self.prompter.ask(default_step(self.lab, experiment, options))
+            self.prompter.take_pending()
         self.experiment = experiment
         self._instructions = dict(options)
         if not self._gc_was_enabled and gc.isenabled():
@@ -166,10 +178,10 @@ class HILRig:
             gc.disable()  # no collector pauses inside the loop (enabled again on close)
         board.zero_encoders()
         self._buffer_samples = board.start_task(max(0.1, 2.0 * self.wiring.deadline.max_late_s))
-        if not board.reload():  # the setup outlasted the timeout; only 0 V was ever written
-            board.clear_watchdog()
-            board.start_watchdog()
-            self._notes.append("the watchdog expired while the board was set up; restarted")
+        if not board.reload():  # the setup (or the person) outlasted it; only 0 V was written
+            board.rearm()
+            self._notes.append("the watchdog expired before the run (while the board was set "
+                               "up or the person got ready) and was re-armed")
         self._monitor.reset()
         self._k = -1
 

@@ -1,0 +1,1 @@
+"""The person in the loop (prompts) and the labs' by-hand procedures, on any rig."""
