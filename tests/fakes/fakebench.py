@@ -217,6 +217,7 @@ class Bench:
         self.violations: list[str] = []
         self._epoch = time.perf_counter()
         self._now = 0.0
+        self.tasks_started = 0
 
     # --- time -----------------------------------------------------------------------
     def now(self) -> float:
@@ -251,7 +252,12 @@ class Bench:
 
     # --- faults and logs -------------------------------------------------------------------
     def fault(self, kind: str, **match) -> dict | None:
-        """The first armed fault of ``kind`` whose fields match (removed unless sticky)."""
+        """The first armed fault of ``kind`` whose fields match.
+
+        A fault without a field matches any value of it; ``"task": n`` limits it to the
+        n-th task started on the bench (0 first).
+        """
+        match.setdefault("task", self.tasks_started - 1)
         for f in self.faults:
             if f["kind"] == kind and all(f.get(k, v) == v for k, v in match.items()):
                 return f

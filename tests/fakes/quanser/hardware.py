@@ -399,6 +399,7 @@ class HIL:
             raise HILError(-145)
         bench = card.bench
         bench.plant.begin_run()
+        bench.tasks_started += 1
         task.running = True
         card.task, card.dt = task, 1.0 / float(frequency)
         card.t_start = bench.now() + 1e-5
