@@ -1,9 +1,10 @@
 """Two stages of a lab on the fake board, run as a program (for the signal tests).
 
-Usage: python run_stages.py OUT_DIR LAB [SECONDS [VOLTS_SCALE]].  The bench comes from FAKE_QUANSER_BENCH (its
-faults may send this process a signal mid-stage).  Like a lab run, it writes each
-stage's files as the stage ends and a results.json saying which stages completed and
-which was cut, then exits with the interrupt's status (130, 143, 129).
+Usage: python run_stages.py OUT_DIR LAB [SECONDS [VOLTS_SCALE]].  The bench comes from
+FAKE_QUANSER_BENCH (its faults may send this process a signal mid-stage).  Like a lab
+run, it writes each stage's files as the stage ends and a results.json saying which
+stages completed and which was cut, then exits with the interrupt's status (130, 143,
+129).
 """
 
 import io

@@ -5,8 +5,9 @@
 every sample and :meth:`StreamSink.end` on every way out.  Samples are handed over in
 blocks to a writer thread, which appends them to a CSV file (the columns of
 :meth:`flexlab.runs.Run.to_csv`, unit suffixes included) and flushes and ``fsync``\\ s
-it at most ``sync_interval_s`` apart, so the control loop never waits for the disk
-and at most that much of a stage is lost if the process dies.  A JSON file beside it
+it at most ``sync_interval_s`` after it was handed over (the loop hands a block over
+at least that often), so the control loop never waits for the disk and at most about
+twice that interval of a stage is lost if the process dies.  A JSON file beside it
 says what the stage was and how it ended (``"recording"`` until then).
 
 A lab writes each stage's CSV/MAT as usual at its end and may then call
@@ -137,13 +138,26 @@ class StreamSink:
 
     def _writer(self, handle: io.TextIOBase) -> None:
         last_sync = time.monotonic()
+        dirty = False
+
+        def sync() -> None:
+            nonlocal last_sync, dirty
+            handle.flush()
+            os.fsync(handle.fileno())
+            last_sync, dirty = time.monotonic(), False
+
         try:
             with handle:
                 while True:
-                    kind, payload = self._queue.get()
+                    wait = (max(0.0, self.sync_interval_s - (time.monotonic() - last_sync))
+                            if dirty else None)
+                    try:
+                        kind, payload = self._queue.get(timeout=wait)
+                    except queue.Empty:  # nothing new for a while: what is written goes out
+                        sync()
+                        continue
                     if kind == "close":
-                        handle.flush()
-                        os.fsync(handle.fileno())
+                        sync()
                         return
                     if kind == "header":
                         handle.write(payload + "\n")
@@ -152,10 +166,9 @@ class StreamSink:
                         np.savetxt(buf, np.asarray(payload, dtype=float), delimiter=",",
                                    fmt="%.10g")
                         handle.write(buf.getvalue())  # whole lines in one write
+                    dirty = True
                     if time.monotonic() - last_sync >= self.sync_interval_s or kind == "header":
-                        handle.flush()
-                        os.fsync(handle.fileno())
-                        last_sync = time.monotonic()
+                        sync()
         except BaseException as exc:  # reported by end(); the loop must not stop for it
             self._error = exc
             while True:  # drain, so the loop's puts never pile up

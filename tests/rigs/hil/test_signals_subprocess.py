@@ -56,8 +56,8 @@ def test_a_kill_minus_9_keeps_what_was_streamed(tmp_path):
         "PYTHONPATH", "")]), "FAKE_QUANSER_BENCH": json.dumps(
         {"lab": "rotary-flexible-joint", "seed": 1, "log_path": str(log)})}
     proc = subprocess.Popen([sys.executable, str(FAKES / "run_stages.py"), str(tmp_path),
-                             "rotary-flexible-joint", "60", "0"], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                             "rotary-flexible-joint", "60", "0"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     stream = tmp_path / "first.stream.csv"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (stream.exists() and stream.stat().st_size > 20_000):
