@@ -104,9 +104,9 @@ def test_amplifier_gain_precompensation_and_both_clips(fake_quanser):
 
 @pytest.mark.parametrize(("lab", "signal", "amount", "shown", "limit"), [
     (LINK, "alpha", math.radians(30), "|alpha|", "25.0 deg"),
-    (LINK, "theta", math.radians(95), "|theta|", "90.0 deg"),
+    (LINK, "theta", math.radians(185), "|theta|", "180.0 deg"),
     ("rotary-flexible-joint", "alpha", math.radians(-33), "|alpha|", "30.0 deg"),
-    ("rotary-flexible-joint", "theta", math.radians(100), "|theta|", "90.0 deg"),
+    ("rotary-flexible-joint", "theta", math.radians(-190), "|theta|", "180.0 deg"),
     ("linear-flexible-joint", "x_c", 0.16, "|x_c|", "150.0 mm"),
     ("linear-flexible-joint", "x_2", 0.055, "|dx|", "50.0 mm"),
 ])

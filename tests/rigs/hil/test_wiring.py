@@ -28,7 +28,7 @@ def test_the_defaults_are_the_manuals_numbers():
     assert link.encoder("theta").counts_per_rev == 4096 and link.gauge.rad_per_V == 0.0606
     assert link.amplifier.gain == 1.0 and link.amplifier.enable_lines == ()
     assert link.limits == {"alpha": pytest.approx(math.radians(25)),
-                           "theta": pytest.approx(math.radians(90))}
+                           "theta": pytest.approx(math.radians(180))}
     cart = default_wiring("linear-flexible-joint")
     assert cart.encoder("x_c").unit_per_count == pytest.approx(22.7485e-6)
     assert cart.encoder("x_2").channel == 1

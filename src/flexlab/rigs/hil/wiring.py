@@ -56,9 +56,9 @@ AMPLIFIERS = {"VoltPAQ-X1": (1.0, ()), "VoltPAQ-X2": (3.0, (0,)), "VoltPAQ-X4": 
 #: What each lab reads: encoders (name -> default channel) and a strain gauge.
 LAB_SIGNALS: dict[str, dict[str, Any]] = {
     ROTARY_FLEXIBLE_LINK: {"encoders": {"theta": 0}, "gauge": "alpha",
-                           "limits": {"alpha": 25.0 * _DEG, "theta": 90.0 * _DEG}},
+                           "limits": {"alpha": 25.0 * _DEG, "theta": 180.0 * _DEG}},
     ROTARY_FLEXIBLE_JOINT: {"encoders": {"theta": 0, "alpha": 1}, "gauge": None,
-                            "limits": {"alpha": 30.0 * _DEG, "theta": 90.0 * _DEG}},
+                            "limits": {"alpha": 30.0 * _DEG, "theta": 180.0 * _DEG}},
     LINEAR_FLEXIBLE_JOINT: {"encoders": {"x_c": 0, "x_2": 1}, "gauge": None,
                             "limits": {"x_c": 0.15, "x_2": 0.20, "dx": 0.05}},
 }
