@@ -72,18 +72,6 @@ class MeasuredModeShape:
                         "= -1; largest |v| = 1, tip positive; nodes beyond 0.05 L"}
 
 
-def _nodes(x: np.ndarray, y: np.ndarray, start: float = 0.05) -> tuple[float, ...]:
-    keep = x >= start
-    x, y = x[keep], y[keep]
-    i = np.nonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)[0]
-    return tuple(float(x[j] - y[j] * (x[j + 1] - x[j]) / (y[j + 1] - y[j])) for j in i)
-
-
-def _normalized(y: np.ndarray) -> np.ndarray:
-    y = y / np.max(np.abs(y))
-    return -y if y[-1] < 0 else y
-
-
 def mode_shape_from_frequency(mode: int, frequency_rad_s: float, *,
                               beam_values: Mapping[str, float] | None = None,
                               seen_nodes: tuple[float, ...] = (),
@@ -118,11 +106,11 @@ def mode_shape_from_frequency(mode: int, frequency_rad_s: float, *,
     beta_l = math.sqrt(frequency_rad_s) * (rho * L**4 / (E * second)) ** 0.25
     root = float(beam.clamped_free_roots(mode)[mode - 1])
     xs = np.linspace(0.0, 1.0, 401)
-    shape = _normalized(beam.mode_shape_eq125(xs * L, beta_l, L))
-    theory = _normalized(beam.mode_shape_eq125(xs * L, root, L))
+    shape = beam.normalized_shape(beam.mode_shape_eq125(xs * L, beta_l, L))
+    theory = beam.normalized_shape(beam.mode_shape_eq125(xs * L, root, L))
     return MeasuredModeShape(mode, float(frequency_rad_s), beta_l, root, xs, shape, theory,
-                             _nodes(xs, shape), _nodes(xs, theory), tuple(seen_nodes),
-                             dict(response or {}))
+                             beam.zero_crossings(xs, shape), beam.zero_crossings(xs, theory),
+                             tuple(seen_nodes), dict(response or {}))
 
 
 def parse_nodes(text: str) -> tuple[float, ...]:

@@ -47,9 +47,11 @@ __all__ = [
     "mode_shapes",
     "natural_frequencies",
     "node_positions",
+    "normalized_shape",
     "project_onto_modes",
     "sigma",
     "static_point_load_deflection",
+    "zero_crossings",
 ]
 
 
@@ -173,6 +175,29 @@ def mode_shape_eq125(x: float | np.ndarray, beta_l: float, length: float = 1.0) 
     z = b / length * np.asarray(x, dtype=float)
     r = (math.cos(b) + math.cosh(b)) / (math.sin(b) + math.sinh(b))
     return (np.cosh(z) - np.cos(z)) + r * (np.sin(z) - np.sinh(z))
+
+
+def zero_crossings(x: np.ndarray, y: np.ndarray, start: float = 0.05) -> tuple[float, ...]:
+    """Where a sampled shape ``y(x)`` changes sign beyond ``x >= start``, by linear interpolation.
+
+    Examples
+    --------
+    >>> xs = np.linspace(0, 1, 101)
+    >>> [round(v, 3) for v in zero_crossings(xs, np.cos(np.pi * xs))]
+    [0.5]
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = x >= start
+    x, y = x[keep], y[keep]
+    i = np.nonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)[0]
+    return tuple(float(x[j] - y[j] * (x[j + 1] - x[j]) / (y[j + 1] - y[j])) for j in i)
+
+
+def normalized_shape(y: np.ndarray) -> np.ndarray:
+    """A shape scaled to a largest magnitude of 1, with its last (tip) value positive."""
+    y = np.asarray(y, dtype=float)
+    y = y / np.max(np.abs(y))
+    return -y if y[-1] < 0 else y
 
 
 def mode_shapes(x: float | np.ndarray, n_modes: int, length: float = 1.0,

@@ -303,3 +303,14 @@ def test_real_time_clock_a_stalled_controller_is_stopped(fake_quanser, pause_s, 
     assert re.search(reason, run.meta["stop_reason"]), run.meta["stop_reason"]
     assert np.array_equal(run.time, np.arange(run.time.size) * 5e-3)
     assert bench.motor_writes[-1][2] == 0.0
+
+
+def test_the_rig_never_sleeps_to_pace_the_loop():
+    """The board's task paces the loop: no sleep anywhere in the driver's source."""
+    from pathlib import Path
+
+    import flexlab.rigs.hil as package
+
+    sources = {p.name: p.read_text() for p in Path(package.__file__).parent.glob("*.py")}
+    assert len(sources) >= 6
+    assert [name for name, text in sources.items() if re.search(r"\bsleep\s*\(", text)] == []
