@@ -314,3 +314,27 @@ def test_the_rig_never_sleeps_to_pace_the_loop():
     sources = {p.name: p.read_text() for p in Path(package.__file__).parent.glob("*.py")}
     assert len(sources) >= 6
     assert [name for name, text in sources.items() if re.search(r"\bsleep\s*\(", text)] == []
+
+
+def test_the_person_may_take_their_time_the_watchdog_holds_zero_meanwhile(fake_quanser):
+    import io
+
+    from flexlab.bench.prompt import Prompter
+
+    bench = fake_quanser.install(lab=LINK, seed=1, boards=(("q8_usb", "0"),),
+                                 plant={"enable_lines": (0,), "amplifier_gain": 3.0})
+
+    def slow_person(step):
+        bench.spend(2.0)  # reads the instruction, gets ready: 2 s with the board open
+
+    prompter = Prompter(yes=True, stdout=io.StringIO(), responders=[slow_person])
+    w = default_wiring(LINK, board="q8_usb", amplifier="VoltPAQ-X2")
+    rig = HILRig(w, host_clock=bench.host_clock, prompter=prompter)
+    run = run_experiment(rig, OpenLoop(np.full(300, 2.0)), duration_s=0.3,
+                         experiment="open_loop")
+    assert run.meta["stop_reason"] is None and run["theta"][-1] > 0.05  # enabled again
+    assert "the watchdog expired before the run" in run.meta["rig"]["notes"][0]
+    names = [n for _, n, _ in bench.events]
+    assert names.index("watchdog expired") < names.index("watchdog cleared")
+    assert names.count("watchdog_start") == 2  # armed on open, re-armed after the wait
+    assert set(bench.plant.volts[1:300]) == {2.0}  # the run itself was not cut

@@ -131,7 +131,7 @@ class HILRig:
         if board is None:
             return
         problems = board.close()
-        self._notes = list(board.notes)
+        self._notes = list(board.notes) + self._notes  # the board's notes outlive it
         self._shutdown_problems = problems
         if not problems:
             return
