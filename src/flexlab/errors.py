@@ -39,9 +39,13 @@ class RigStop(RigError):
 
     The rig has already left the motor at 0 V when it raises this;
     :func:`flexlab.rigs.loop.run_experiment` ends the run there, keeps the samples
-    recorded so far and sets ``meta["stop_reason"]`` from the message, as for a
-    reading beyond a software limit.
+    recorded so far (with ``readings``, the sample that tripped, at 0 V) and sets
+    ``meta["stop_reason"]`` from the message, as for a reading beyond a software limit.
     """
+
+    def __init__(self, message: str, readings: dict[str, float] | None = None) -> None:
+        super().__init__(message)
+        self.readings = readings
 
 
 class MissingDependencyError(FlexlabError, ImportError):

@@ -233,6 +233,8 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                         rig.wait()
                 except RigStop as exc:  # the rig has set 0 V itself (it may refuse writes)
                     stop_reason = f"stopped at t = {k * dt:.3f} s: {exc}; output set to 0 V"
+                    if exc.readings is not None and len(times) == k:  # the sample that tripped
+                        record(k, clock(k), {**exc.readings, "voltage": 0.0})
                 except ExperimentInterrupted:
                     raise
                 except KeyboardInterrupt:  # raised by something else than our handler

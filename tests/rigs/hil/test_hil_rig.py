@@ -119,7 +119,8 @@ def test_soft_limits_of_each_lab_stop_in_the_same_sample(fake_quanser, lab, sign
 
     run = run_experiment(rig_on(bench, lab=lab), Hand(np.zeros(100), 40, push),
                          duration_s=0.1, experiment="open_loop")
-    assert run.time.size == 41  # sample 41 read the pushed sensor and stopped
+    assert run.time.size == 42  # sample 41 read the pushed sensor: recorded, at 0 V
+    assert run["voltage"][-1] == 0.0 and run["voltage"][-2] == 0.0
     reason = run.meta["stop_reason"]
     head = f"stopped at t = 0.041 s: {shown} = "
     tail = f" exceeded the {limit} limit of the wiring file; output set to 0 V"
@@ -141,7 +142,8 @@ def test_a_50_ms_stall_stops_the_run_under_the_default_policy(fake_quanser):
     assert reason.endswith("ms late (policy: stop after 10 late samples in a row or one sample "
                            "more than 20 ms late); the board's watchdog (50 ms) had expired and "
                            "set the motor to 0 V; output set to 0 V")
-    assert run.time.size == 300 and bench.plant.volts[300:349] == [0.5] * 49
+    assert run.time.size == 301 and run["voltage"][-1] == 0.0  # the late sample, at 0 V
+    assert bench.plant.volts[300:349] == [0.5] * 49
     # the board's watchdog cut the voltage 50 ms after the last reload, during the stall
     expired = [t for t, name, _ in bench.events if name == "watchdog expired"]
     assert expired == [pytest.approx(0.3 + 0.05, abs=1e-3)]

@@ -194,30 +194,31 @@ class HILRig:
         k = self._k
         alive = board.reload()
         reason = self._monitor.observe(k, now)
+        raw = {name: float(c) * s for name, c, s in zip(self._names, counts.tolist(),
+                                                         self._scales, strict=True)}
+        g = self.wiring.gauge
+        if g is not None:
+            raw[g.signal] = g.sign * (float(volts[0]) - g.offset_V) * g.rad_per_V
+        readings = {name: raw[name] for name in self.sensor_names}
         if not alive:
             self.voltage_V = 0.0
             timeout = f"{self.wiring.watchdog_timeout_s * 1e3:g} ms"
             if reason is not None:
                 raise RigStop(f"{reason}; the board's watchdog ({timeout}) had expired and set "
-                              "the motor to 0 V")
+                              "the motor to 0 V", readings)
             raise RigStop(f"the board's watchdog expired (not reloaded within {timeout}) and "
-                          "had set the motor to 0 V")
+                          "had set the motor to 0 V", readings)
         if reason is not None:
             self._zero()
-            raise RigStop(reason)
-        readings = {name: float(c) * s for name, c, s in zip(self._names, counts.tolist(),
-                                                              self._scales, strict=True)}
-        g = self.wiring.gauge
-        if g is not None:
-            readings[g.signal] = g.sign * (float(volts[0]) - g.offset_V) * g.rad_per_V
+            raise RigStop(reason, readings)
         checked = readings
         if "dx" in self.wiring.limits:
             checked = {**readings, "dx": readings["x_2"] - readings["x_c"]}
         problem = self._limits.violation(checked)
         if problem is not None:
             self._zero()
-            raise RigStop(f"{problem} of the wiring file")
-        return {name: readings[name] for name in self.sensor_names}
+            raise RigStop(f"{problem} of the wiring file", readings)
+        return readings
 
     def write(self, voltage_V: float) -> None:
         """Command the motor: clipped, divided by the amplifier's gain, clipped at the DAC."""
