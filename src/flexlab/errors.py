@@ -34,5 +34,19 @@ class RigError(FlexlabError, RuntimeError):
     """A rig could not be opened or stopped an experiment."""
 
 
+class RigStop(RigError):
+    """A rig ended a run for safety (a soft limit, a missed deadline, its watchdog).
+
+    The rig has already left the motor at 0 V when it raises this;
+    :func:`flexlab.rigs.loop.run_experiment` ends the run there, keeps the samples
+    recorded so far (with ``readings``, the sample that tripped, at 0 V) and sets
+    ``meta["stop_reason"]`` from the message, as for a reading beyond a software limit.
+    """
+
+    def __init__(self, message: str, readings: dict[str, float] | None = None) -> None:
+        super().__init__(message)
+        self.readings = readings
+
+
 class MissingDependencyError(FlexlabError, ImportError):
     """An optional dependency needed for the requested feature is not installed."""
