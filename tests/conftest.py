@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 
 FAKES = Path(__file__).parent / "fakes"
+#: The fake SDK is imported by the fixture, not collected (its modules import each other).
+collect_ignore = ["fakes"]
 
 
 def _forget_fakes() -> None:

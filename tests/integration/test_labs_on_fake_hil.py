@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexlab.bench.prompt import Prompter
-from flexlab.labs import get_lab
+from flexlab.labs import load_lab
 from flexlab.rigs.hil import HILRig, default_wiring
 
 FAKES = Path(__file__).parents[1] / "fakes"
@@ -42,8 +42,8 @@ def lab_run(request):
         bench = fakebench.install(lab=lab_id, seed=1)
         out = io.StringIO()
         prompter = Prompter(yes=True, stdout=out, responders=[bench.person])
-        lab = get_lab(lab_id).load()
-        result = lab.run_lab(config=lab.LabConfig(seed=1), rig_factory=lambda: HILRig(
+        lab = load_lab(lab_id)
+        result = lab.run(lab.make_config(seed=1), rig_factory=lambda: HILRig(
             default_wiring(lab_id), host_clock=bench.host_clock, prompter=prompter))
         yield lab_id, result, bench, calls, out.getvalue()
         for name in [n for n in sys.modules if n.split(".")[0] in ("quanser", "fakebench")]:
