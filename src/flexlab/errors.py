@@ -34,5 +34,21 @@ class RigError(FlexlabError, RuntimeError):
     """A rig could not be opened or stopped an experiment."""
 
 
+class OutputError(FlexlabError, OSError):
+    """An output folder or file is refused (read-only, foreign, busy) or cannot be written.
+
+    ``errno`` is set when an operating-system error caused it (``errno.ENOSPC`` for a
+    full disk); what was written before the failure is kept.
+    """
+
+    def __init__(self, message: str, *, errno: int | None = None) -> None:
+        super().__init__(message)
+        self.errno = errno
+
+
+class FlexlabWarning(UserWarning):
+    """Something a user should know that does not stop the command (an unstable loop)."""
+
+
 class MissingDependencyError(FlexlabError, ImportError):
     """An optional dependency needed for the requested feature is not installed."""

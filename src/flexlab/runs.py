@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from flexlab.errors import DataError
+from flexlab.fileio import atomic_write
 from flexlab.units import DEG_PER_RAD
 
 #: Unit of each conventional signal name.
@@ -39,6 +39,9 @@ SIGNAL_UNITS = {
 
 _SUFFIX = {"rad": "rad", "rad/s": "rad_per_s", "V": "V", "s": "s", "m": "m", "m/s": "m_per_s",
            "m*s": "m_s"}
+#: SI unit -> (factor, suffix) of QUARC's scopes: degrees, and millimetres for the carts.
+_QUARC_UNITS = {"rad": (DEG_PER_RAD, "deg"), "rad/s": (DEG_PER_RAD, "deg_per_s"),
+                "m": (1e3, "mm"), "m/s": (1e3, "mm_per_s")}
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,19 +118,53 @@ class Run:
         header = ",".join(column_name(n) for n in names)
         data = np.column_stack([self.time, *self.signals.values()]) if self.signals else \
             self.time[:, None]
-        return _atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=header,
+        return atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=header,
                                                         comments="", fmt="%.10g"))
 
-    def to_mat(self, path: str | os.PathLike) -> Path:
+    def to_mat(self, path: str | os.PathLike, *, layout: str = "scope",
+               var: str = "ans") -> Path:
         """Write a QUARC-style MAT file (angles in degrees) atomically.
 
+        Parameters
+        ----------
+        path : path-like
+            The file to write (its folder must exist).
+        layout : {"scope", "to-file"}
+            ``"scope"`` (default): one ``data_<signal>`` variable per scope, N x 2 or
+            N x 3, time in the first column, as the workbooks' scopes save them.
+            ``"to-file"``: one matrix ``var`` whose first row is time and whose other
+            rows are every signal, one column per sample, as QUARC's To File block
+            writes it; ``<var>_rows`` names the rows with their units.
+        var : str
+            Variable name of the ``"to-file"`` layout (QUARC's default is ``ans``).
+
+        Notes
+        -----
         A run of the cart plants (``x_c``, ``x_2`` and no angles) gets ``data_xc`` (time,
         value) and ``data_x2`` (time, setpoint ``x_d``, value), and ``data_dx`` (time,
         ``x_2 - x_c``) when recorded; lengths in these are in **millimetres**, as the lab's
-        ``xc (mm)``, ``x2 (mm)`` and ``dx (mm)`` scopes record them.
+        ``xc (mm)``, ``x2 (mm)`` and ``dx (mm)`` scopes record them.  The ``"to-file"``
+        layout uses the same units (degrees, and millimetres for the cart plants).
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> run = Run(np.arange(20) * 1e-3, {"alpha": np.zeros(20)})
+        >>> p = run.to_mat(pathlib.Path(tempfile.mkdtemp()) / "free.mat", layout="to-file")
+        >>> from scipy.io import loadmat
+        >>> loadmat(p)["ans"].shape, str(loadmat(p)["ans_rows"][0])
+        ((2, 20), 'time_s,alpha_deg')
         """
         from scipy.io import savemat
 
+        if layout == "to-file":
+            if not var.isidentifier():
+                raise DataError(f"a MAT variable name must be a valid identifier; got {var!r}")
+            rows, names = self.quarc_rows()
+            out_tf = {var: np.vstack(rows), f"{var}_rows": ",".join(names)}
+            return atomic_write(path, lambda f: savemat(f, out_tf), binary=True)
+        if layout != "scope":
+            raise DataError(f"unknown MAT layout {layout!r}; use 'scope' or 'to-file'")
         t = self.time
         out: dict[str, Any] = {}
         if "theta" in self.signals:
@@ -151,12 +188,30 @@ class Run:
             out["data_dx"] = np.column_stack([t, self["dx"] * 1e3])
         out["flexlab_units"] = ("time s; lengths mm; voltage V" if cart else
                                 "time s; angles deg; voltage V")
-        return _atomic_write(path, lambda f: savemat(f, out), binary=True)
+        return atomic_write(path, lambda f: savemat(f, out), binary=True)
+
+    def quarc_rows(self) -> tuple[list[np.ndarray], list[str]]:
+        """Time and every signal in the units of QUARC's scopes, with unit-suffixed names.
+
+        Angles and rates in degrees, the lengths of a cart run in millimetres, the rest
+        as recorded (SI); the names are ``time_s``, ``theta_deg``, ``x_2_mm``, ...
+        """
+        cart = "theta" not in self.signals and "alpha" not in self.signals and (
+            "x_c" in self.signals or "x_2" in self.signals)
+        rows, names = [self.time], ["time_s"]
+        for name, values in self.signals.items():
+            unit = SIGNAL_UNITS.get(name)
+            factor, suffix = _QUARC_UNITS.get(unit, (1.0, _SUFFIX.get(unit, "")))
+            if unit in ("m", "m/s") and not cart:
+                factor, suffix = 1.0, _SUFFIX[unit]
+            rows.append(values * factor)
+            names.append(f"{name}_{suffix}" if suffix else name)
+        return rows, names
 
     def to_npz(self, path: str | os.PathLike) -> Path:
         """Write every signal and the provenance (JSON) to an NPZ file atomically."""
         meta = json.dumps(self.meta, default=_json_default)
-        return _atomic_write(path, lambda f: np.savez(f, time=self.time, meta=np.array(meta),
+        return atomic_write(path, lambda f: np.savez(f, time=self.time, meta=np.array(meta),
                                                       **self.signals), binary=True)
 
 
@@ -174,18 +229,3 @@ def _json_default(obj):
     if isinstance(obj, complex):
         return [obj.real, obj.imag]
     return str(obj)
-
-
-def _atomic_write(path, writer, *, binary: bool = False) -> Path:
-    """Write through a temporary file in the same folder, then rename into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", newline="" if not binary else None) as f:
-            writer(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path

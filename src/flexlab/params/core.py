@@ -25,6 +25,27 @@ _KIND_TEXT = {
     "efficiency": "must lie in (0, 1]",
 }
 
+#: Plausible magnitudes of a lab-scale rig by SI unit, ``(low, high)``: wide enough for
+#: any bench plant (a stiffness 100x softer than the link's still runs), narrow enough
+#: that the model's matrices stay far from overflow.  A zero allowed by the kind
+#: (``nonnegative``) is always accepted; ``Parameter.bounds`` overrides the unit's range.
+PLAUSIBLE_RANGES: dict[str, tuple[float, float]] = {
+    "Ohm": (1e-3, 1e3),
+    "N*m/A": (1e-5, 10.0),
+    "V/(rad/s)": (1e-5, 10.0),
+    "-": (1e-3, 1e4),
+    "kg": (1e-5, 1e3),
+    "m": (1e-5, 100.0),
+    "kg*m^2": (1e-10, 10.0),
+    "N*m/(rad/s)": (1e-9, 100.0),
+    "N*m*s/rad": (1e-9, 100.0),
+    "N*m/rad": (1e-6, 1e4),
+    "N/m": (1e-3, 1e7),
+    "N*s/m": (1e-6, 1e4),
+    "Pa": (1e3, 1e13),
+    "m^4": (1e-24, 1e-2),
+}
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -55,15 +76,50 @@ class Parameter:
     description: str
     kind: str = "positive"
     derived: bool = False
+    bounds: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown parameter kind {self.kind!r}")
-        check_value(self.name, self.value, self.kind, self.description, self.unit)
+        check_value(self.name, self.value, self.kind, self.description, self.unit,
+                    bounds=self.bounds)
+
+    @property
+    def plausible_range(self) -> tuple[float, float] | None:
+        """``bounds``, else the range of the unit in :data:`PLAUSIBLE_RANGES` (or None)."""
+        return plausible_range(self.unit, self.kind, self.bounds)
 
 
-def check_value(name: str, value: float, kind: str, description: str = "", unit: str = "") -> None:
-    """Raise :class:`ParameterError` when ``value`` breaks the rule ``kind``."""
+def plausible_range(unit: str, kind: str, bounds: tuple[float, float] | None = None
+                    ) -> tuple[float, float] | None:
+    """The plausible ``(low, high)`` of a value of this unit and kind (None: unbounded).
+
+    Examples
+    --------
+    >>> plausible_range("N*m/rad", "positive")
+    (1e-06, 10000.0)
+    >>> plausible_range("-", "efficiency") is None  # (0, 1] says it all
+    True
+    """
+    if kind == "efficiency":
+        return None
+    return bounds if bounds is not None else PLAUSIBLE_RANGES.get(unit)
+
+
+def check_value(name: str, value: float, kind: str, description: str = "", unit: str = "", *,
+                bounds: tuple[float, float] | None = None, derived_from: str = "") -> None:
+    """Raise :class:`ParameterError` when ``value`` breaks the rule ``kind`` or its range.
+
+    The range is ``bounds`` or the unit's plausible range (:data:`PLAUSIBLE_RANGES`);
+    the message gives the limits.
+
+    Examples
+    --------
+    >>> check_value("Ks", 1e308, "positive", "link stiffness", "N*m/rad")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flexlab.errors.ParameterError: Ks (link stiffness, N*m/rad) must lie between 1e-06 and ...
+    """
     what = f"{name} ({description}, {unit})" if description else name
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"{what} must be a number; got {value!r}")
@@ -75,8 +131,20 @@ def check_value(name: str, value: float, kind: str, description: str = "", unit:
         "efficiency": 0 < value <= 1,
         "any": True,
     }[kind]
+    origin = f" (derived from {derived_from})" if derived_from else ""
     if not ok:
-        raise ParameterError(f"{what} {_KIND_TEXT[kind]}; got {value:g}")
+        raise ParameterError(f"{what} {_KIND_TEXT[kind]}; got {value:g}{origin}")
+    limits = plausible_range(unit, kind, bounds)
+    if limits is None or (kind == "nonnegative" and value == 0):
+        return
+    lo, hi = limits
+    size = abs(value) if kind == "any" else value
+    if kind == "any" and size == 0:
+        return
+    if not lo <= size <= hi:
+        sign = "|value| " if kind == "any" else ""
+        raise ParameterError(f"{what} {sign}must lie between {lo:g} and {hi:g} {unit} for a "
+                             f"lab-scale rig; got {value:g}{origin}")
 
 
 #: A derived value: the names it depends on and how to compute it from a value mapping.
@@ -120,13 +188,17 @@ class ParameterSet(Mapping[str, float]):
     def _derive(self, records: dict[str, Parameter]) -> dict[str, Parameter]:
         values = {k: r.value for k, r in records.items()}
         out = dict(records)
-        for key, (_inputs, func) in self._derivations.items():
+        for key, (inputs, func) in self._derivations.items():
             rec = out[key]
             if rec.derived:
-                value = float(func(values))
+                try:
+                    value = float(func(values))
+                except (OverflowError, ZeroDivisionError, ValueError):
+                    value = float("nan")
                 values[key] = value
                 rec = dc_replace(rec, value=value)
-                check_value(rec.name, rec.value, rec.kind, rec.description, rec.unit)
+                check_value(rec.name, rec.value, rec.kind, rec.description, rec.unit,
+                            bounds=rec.bounds, derived_from=", ".join(inputs))
                 out[key] = rec
         return out
 
@@ -224,7 +296,7 @@ class ParameterSet(Mapping[str, float]):
             rec = records[key]
             if isinstance(value, int) and not isinstance(value, bool):
                 value = float(value)
-            check_value(key, value, rec.kind, rec.description, rec.unit)
+            check_value(key, value, rec.kind, rec.description, rec.unit, bounds=rec.bounds)
             records[key] = dc_replace(rec, value=value, source=source, derived=False)
         new = ParameterSet.__new__(ParameterSet)
         object.__setattr__(new, "_name", name or self._name)

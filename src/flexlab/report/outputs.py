@@ -1,81 +1,567 @@
-"""Write a lab's output folder all at once: results.json, report.html, figures, data.
+"""Output folders that never destroy: stage-by-stage writing, kept earlier results, a lock.
 
-Everything is written into a fresh temporary folder beside the target and moved
-into place at the end, so an error or Ctrl-C never leaves a half-written result.
-An existing folder is replaced only if it is empty or an earlier flexlab output
-(it has a ``results.json``); anything else is refused, so nothing is lost.
+A lab run writes into a folder of its own, through an :class:`OutputFolder`:
+
+* **Only flexlab's folders are written.**  The target must be new, empty, or hold an
+  earlier flexlab result, recognised by the marker file ``.flexlab-output`` that
+  flexlab writes (a ``results.json`` alone proves nothing).  The marker lists every
+  file the run wrote; files beside them that it does not list (the user's) are never
+  moved, replaced or deleted.
+* **Nothing earlier is lost.**  Before the first new file is written, the earlier
+  result's files (only those its marker lists) move into
+  ``earlier-runs/<its start time, UTC>/`` inside the folder.
+* **Refused before any experiment** (:meth:`OutputFolder.check`): a path that is a
+  file, the current folder or one that contains it, the home folder, a mount point, a
+  folder of another user, a read-only folder (by its mode or the file system), a
+  folder with other files and no marker, a folder another run is writing into, and a
+  disk with less free space than a run needs.  Each refusal is one line that says what
+  to do.
+* **Written as it is measured.**  :meth:`OutputFolder.stage_written` writes a stage's
+  data (CSV and QUARC-style MAT) the moment the stage ends; then
+  :meth:`~OutputFolder.write_results` writes ``results.json`` and
+  :meth:`~OutputFolder.write_report` the report and its figures.  A report that fails
+  leaves the data and a ``results.json`` whose ``output_failures`` says what failed; a
+  write that fails (a full disk) leaves every file written before it; an interrupted
+  or failed run leaves a ``results.json`` that says so and which stages it holds.
+* **One run at a time.**  A lock (``.flexlab-lock``, released by the system even when
+  the process is killed) refuses a second run into the same folder; a run killed
+  while writing leaves its marker in state ``"running"``, and the next run keeps that
+  result in ``earlier-runs/<time>-interrupted/`` (with any partial ``*.part`` file)
+  and says so.
+* Files get the user's normal mode (``0666`` less the umask), like any other file.
+
+How a lab run uses it::
+
+    folder = OutputFolder(out, lab=lab_id)
+    folder.check()                        # before any experiment: refusals, free space
+    with folder:                          # the lock; released on every exit path
+        ...                               # after each stage of the procedure:
+        folder.stage_written(name, run)   #   its data, at once
+        folder.write_results(results)     # results.json
+        folder.write_report(build)        # build(figures_dir) -> HTML text
+    # leaving the block commits (marker "complete"), or, on an exception, records the
+    # failure in the marker and results.json and re-raises it
+
+:meth:`OutputFolder.write_lab_result` does the last three steps for a finished
+``LabResult`` (stages not written yet, then results and report).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
-from flexlab.errors import DataError
+from flexlab import __version__
+from flexlab.errors import OutputError
+from flexlab.fileio import TEMP_FILE_PATTERN, FolderLock, atomic_write, describe_os_error
+from flexlab.report.folder_checks import (
+    check_target,
+    free_bytes,
+    read_marker,
+    stale_temporary_folders,
+)
+
+__all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "OutputFolder",
+           "OutputPlan", "check_output_folder", "write_lab_outputs"]
+
+MARKER = ".flexlab-output"
+LOCK = ".flexlab-lock"
+EARLIER = "earlier-runs"
+#: A lab run writes 8 to 20 MB (data as CSV and MAT, figures, report); twice the largest.
+DEFAULT_REQUIRED_BYTES = 40_000_000
+_STAGE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
-def check_output_folder(out: str | os.PathLike) -> None:
-    """Raise :class:`DataError` if ``out`` may not be written (see the module doc)."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise DataError(f"output path {out} exists and is not a folder; choose another --out")
-    if out.is_dir() and any(out.iterdir()) and not (out / "results.json").is_file():
-        raise DataError(f"output folder {out} is not empty and holds no earlier flexlab results; "
-                        "choose another --out (nothing was written)")
+@dataclass(frozen=True)
+class OutputPlan:
+    """What a run into a folder will do, found by :meth:`OutputFolder.check`.
+
+    Attributes
+    ----------
+    path : Path
+        The folder (absolute).
+    state : str
+        ``"new"`` (it will be created), ``"empty"``, ``"earlier result"`` or
+        ``"interrupted result"`` (an earlier run was killed while writing).
+    earlier_lab : str or None
+        The lab of the earlier result.
+    keep_earlier_in : Path or None
+        Where the earlier result will be kept.
+    notes : tuple of str
+        What the user should know (temporary folders of interrupted older runs).
+    free_bytes, required_bytes : int
+        Free space on the folder's disk and what a run needs.
+    """
+
+    path: Path
+    state: str
+    earlier_lab: str | None = None
+    keep_earlier_in: Path | None = None
+    notes: tuple[str, ...] = ()
+    free_bytes: int = 0
+    required_bytes: int = DEFAULT_REQUIRED_BYTES
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain description."""
+        return {"path": str(self.path), "state": self.state, "earlier_lab": self.earlier_lab,
+                "keep_earlier_in": None if self.keep_earlier_in is None else
+                str(self.keep_earlier_in), "notes": list(self.notes),
+                "free_bytes": self.free_bytes, "required_bytes": self.required_bytes}
 
 
-def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> dict[str, Path]:
-    """Write the outputs of a lab run to ``out_dir``.
+@dataclass
+class _Manifest:
+    lab: str | None
+    started_utc: str
+    state: str = "running"
+    files: list[str] = field(default_factory=list)
+    stages: list[str] = field(default_factory=list)
+    failures: list[dict[str, str]] = field(default_factory=list)
+    earlier_runs: list[str] = field(default_factory=list)
+    finished_utc: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"flexlab_output": 1, "kind": "lab-run", "lab": self.lab,
+                "flexlab_version": __version__, "pid": os.getpid(),
+                "started_utc": self.started_utc, "finished_utc": self.finished_utc,
+                "state": self.state, "stages": self.stages, "files": self.files,
+                "failures": self.failures, "earlier_runs": self.earlier_runs}
+
+
+class OutputFolder:
+    """The output folder of one lab run (see the module documentation).
 
     Parameters
     ----------
-    result : LabResult
-        What :func:`run_lab` returned.
-    out_dir : path
-        Target folder.
-    lab_title : str
-        Title used in the report.
+    path : path-like
+        The folder (``--out``).
+    lab : str, optional
+        Lab id, recorded in the marker.
+    required_bytes : int
+        Free space the run needs (the pre-flight check refuses less).
+    notify : callable, optional
+        Called with a line for the user when an earlier result is kept or leftovers
+        of an interrupted run are found (default: printed to stderr as
+        ``flexlab: note: ...``).
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from flexlab.runs import Run
+    >>> folder = OutputFolder(Path(tempfile.mkdtemp()) / "out", lab="demo", notify=print)
+    >>> folder.check().state
+    'new'
+    >>> with folder:
+    ...     _ = folder.stage_written("step", Run(np.arange(20) * 1e-3, {"theta": np.zeros(20)}))
+    ...     _ = folder.write_results({"lab": "demo", "passed": True})
+    >>> sorted(p.name for p in (folder.path / "data").iterdir())
+    ['step.csv', 'step.mat']
+    >>> read_marker(folder.path / MARKER)["state"]
+    'complete'
+    """
+
+    def __init__(self, path: str | os.PathLike, *, lab: str | None = None,
+                 required_bytes: int = DEFAULT_REQUIRED_BYTES,
+                 notify: Callable[[str], None] | None = None) -> None:
+        if str(path).strip() == "":
+            raise OutputError("--out is empty; give the output folder, e.g. --out flexlab-out")
+        self.given = Path(path)
+        self.path = Path(os.path.abspath(path))
+        self.lab = lab
+        self.required_bytes = int(required_bytes)
+        self.notify = notify or _note_to_stderr
+        self._lock: FolderLock | None = None
+        self._created = False
+        self._began = False
+        self._done = False
+        self._results: dict[str, Any] | None = None
+        self._manifest = _Manifest(lab=lab, started_utc=_now())
+        self.plan: OutputPlan | None = None
+
+    # --- checks -------------------------------------------------------------------
+    def check(self) -> OutputPlan:
+        """Refuse a target that may not be written, before any experiment runs.
+
+        Returns
+        -------
+        OutputPlan
+            What the run will do (nothing is changed on disk).
+
+        Raises
+        ------
+        OutputError
+            With one line that says why and what to do; nothing was written.
+        """
+        state, marker = check_target(
+            self.path, given=self.given, marker_name=MARKER, lock_name=LOCK,
+            earlier_name=EARLIER, locked_by_us=self._lock is not None and self._lock.held)
+        free = free_bytes(self.path)
+        if free < self.required_bytes:
+            raise OutputError(
+                f"only {free / 1e6:.1f} MB free on the disk of {self.given}; a lab run writes "
+                f"up to about {self.required_bytes / 1e6:.0f} MB (data, figures, report): free "
+                "some space or choose another --out (nothing was written)")
+        keep = None
+        if marker is not None:
+            keep = self._earlier_destination(marker, interrupted=state == "interrupted result")
+        self.plan = OutputPlan(self.path, state, None if marker is None else marker.get("lab"),
+                               keep, tuple(stale_temporary_folders(self.path)), free,
+                               self.required_bytes)
+        return self.plan
+
+    # --- opening and closing ------------------------------------------------------
+    def open(self) -> OutputFolder:
+        """Check again, create the folder if new and take the lock (nothing else changes).
+
+        Raises
+        ------
+        OutputError
+            The target is refused, or another run holds the lock.
+        """
+        if self._lock is not None and self._lock.held:
+            return self
+        self.check()
+        try:
+            self.path.mkdir(parents=True)
+            self._created = True
+        except FileExistsError:
+            pass
+        except OSError as exc:
+            raise OutputError(f"cannot create the output folder {self.given}: "
+                              f"{describe_os_error(exc)}", errno=exc.errno) from None
+        self._lock = FolderLock(self.path, LOCK)
+        try:
+            self._lock.acquire()
+        except BlockingIOError as exc:
+            who = getattr(exc, "holder", {}) or {}
+            raise OutputError(
+                f"another flexlab run (pid {who.get('pid', '?')} on {who.get('host', '?')}, "
+                f"started {who.get('started_utc', '?')}) is writing into {self.given}; wait "
+                "for it to finish or choose another --out") from None
+        except OSError as exc:
+            raise OutputError(f"cannot lock the output folder {self.given}: "
+                              f"{describe_os_error(exc)}", errno=exc.errno) from None
+        try:
+            self.check()  # under the lock: the folder may have changed since
+        except BaseException:
+            self._release(remove_created=True)
+            raise
+        for note in self.plan.notes:
+            self.notify(note)
+        return self
+
+    def __enter__(self) -> OutputFolder:
+        return self.open()
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc is None:
+            self.commit()
+        else:
+            self.abort(exc)
+        return False
+
+    def commit(self) -> dict[str, Path]:
+        """Mark the result complete (or failed, if a write failed) and release the lock."""
+        if self._done:
+            return self.paths
+        if self._began:
+            self._manifest.state = "failed" if self._manifest.failures else "complete"
+            self._manifest.finished_utc = _now()
+            self._write_marker(best_effort=True)
+        self._release(remove_created=not self._began)
+        return self.paths
+
+    def abort(self, reason: BaseException | str) -> None:
+        """Record why the run stopped (marker and results.json) and release the lock.
+
+        Nothing written before is removed.  When nothing had been written, the folder is
+        left as it was (a folder this run created is removed again).
+        """
+        if self._done:
+            return
+        interrupted = isinstance(reason, KeyboardInterrupt)
+        text = ("interrupted (Ctrl-C)" if interrupted else
+                reason if isinstance(reason, str) else f"{type(reason).__name__}: {reason}")
+        if self._began:
+            if not any(f["error"] == text for f in self._manifest.failures):
+                self._manifest.failures.append({"what": "run", "error": text})
+            self._manifest.state = "interrupted" if interrupted else "failed"
+            self._manifest.finished_utc = _now()
+            self._write_failed_results(text, interrupted)
+            self._write_marker(best_effort=True)
+        self._release(remove_created=not self._began)
+
+    # --- writing ------------------------------------------------------------------
+    def stage_written(self, name: str, run) -> tuple[Path, ...]:
+        """Write one stage's data (``data/<name>.csv`` and ``.mat``) right away.
+
+        Parameters
+        ----------
+        name : str
+            Stage name (letters, digits, ``_ . -``), e.g. ``"free_oscillation"``.
+        run : Run
+            The stage's record.
+
+        Returns
+        -------
+        tuple of Path
+            The files written.
+
+        Raises
+        ------
+        OutputError
+            A file could not be written (e.g. a full disk); the files written before
+            are kept.
+        ValueError
+            A malformed or repeated stage name.
+        """
+        if not _STAGE_NAME.fullmatch(name):
+            raise ValueError(f"stage name {name!r} is not a plain file name")
+        if name in self._manifest.stages:
+            raise ValueError(f"stage {name!r} was written already")
+        self._begin()
+        data = self.path / "data"
+        self._mkdir(data)
+        written = []
+        for suffix, writer in ((".csv", run.to_csv), (".mat", run.to_mat)):
+            target = data / f"{name}{suffix}"
+            self._write(f"data/{name}{suffix}", lambda p=target, w=writer: w(p))
+            written.append(target)
+        self._manifest.stages.append(name)
+        self._write_marker()
+        return tuple(written)
+
+    def write_results(self, results: Mapping[str, Any]) -> Path:
+        """Write ``results.json`` (JSON-safe: infinities as ``"inf"``)."""
+        from flexlab.labs.common import json_ready
+
+        self._begin()
+        self._results = json_ready(dict(results))
+        self._dump_results()
+        self._write_marker()
+        return self.path / "results.json"
+
+    def write_report(self, build: Callable[[Path], str]) -> Path:
+        """Build the report with ``build(figures_dir) -> html`` and write ``report.html``.
+
+        Raises
+        ------
+        OutputError
+            The report could not be built or written; the data, the figures made so
+            far and ``results.json`` (whose ``output_failures`` names the error) stay.
+        """
+        self._begin()
+        figures = self.path / "figures"
+        self._mkdir(figures)
+        before = {p.name for p in figures.iterdir()}
+        try:
+            html = build(figures)
+        except Exception as exc:  # a bug in a report builder must not lose the data
+            self._register_new(figures, before)
+            error = f"{type(exc).__name__}: {exc}"
+            self._record_failure("report", error)
+            raise OutputError(
+                f"the report could not be built ({error}); the data and results.json are in "
+                f"{self.given} (results.json names what failed)") from exc
+        self._register_new(figures, before)
+        self._write("report.html", lambda: atomic_write(self.path / "report.html",
+                                                        lambda f: f.write(html)))
+        self._write_marker()
+        return self.path / "report.html"
+
+    def write_lab_result(self, result, *, lab_title: str) -> dict[str, Path]:
+        """Write a finished ``LabResult``: the stages not written yet, results, report."""
+        from flexlab.report.lab_report import build_report
+        from flexlab.report.text import with_numbers
+
+        for name, run in result.runs.items():
+            if name not in self._manifest.stages:
+                self.stage_written(name, run)
+        self.write_results(result.results)
+        numeric = replace(result, results=with_numbers(result.results))
+        self.write_report(lambda figures: build_report(numeric, lab_title=lab_title,
+                                                       figures_dir=figures).to_html())
+        return self.paths
+
+    @property
+    def paths(self) -> dict[str, Path]:
+        """Where ``results``, ``report``, ``figures`` and ``data`` are."""
+        return {"results": self.path / "results.json", "report": self.path / "report.html",
+                "figures": self.path / "figures", "data": self.path / "data"}
+
+    @property
+    def stages(self) -> tuple[str, ...]:
+        """The stages written so far."""
+        return tuple(self._manifest.stages)
+
+    # --- internals ----------------------------------------------------------------
+    def _earlier_destination(self, marker: Mapping[str, Any], *, interrupted: bool) -> Path:
+        stamp = str(marker.get("started_utc") or _now()).replace(":", "-").replace("+00-00", "Z")
+        stamp = re.sub(r"[^0-9A-Za-z_.-]", "-", stamp) + ("-interrupted" if interrupted else "")
+        dest = self.path / EARLIER / stamp
+        n = 2
+        while dest.exists():
+            dest = self.path / EARLIER / f"{stamp}-{n}"
+            n += 1
+        return dest
+
+    def _begin(self) -> None:
+        """Before the first write: keep the earlier result, then write the new marker."""
+        if self._began:
+            return
+        if self._lock is None or not self._lock.held:
+            raise RuntimeError("open the OutputFolder (with folder: ...) before writing")
+        marker = read_marker(self.path / MARKER)
+        if marker is not None:
+            keep = self._earlier_destination(
+                marker, interrupted=marker.get("state") == "running")
+            moved = self._keep_earlier(marker, keep)
+            self._manifest.earlier_runs = [*marker.get("earlier_runs", []),
+                                           keep.relative_to(self.path).as_posix()]
+            partial = sum(1 for m in moved if TEMP_FILE_PATTERN.match(Path(m).name))
+            what = ("the result of an interrupted earlier run" if marker.get("state") == "running"
+                    else "the earlier result")
+            extra = f", with {partial} partial file(s) of a write it did not finish" \
+                if partial else ""
+            self.notify(f"kept {what} ({len(moved)} files{extra}) in {keep}")
+        self._began = True
+        self._write_marker()
+
+    def _keep_earlier(self, marker: Mapping[str, Any], keep: Path) -> list[str]:
+        listed = [str(f) for f in marker.get("files", []) if _inside(self.path, f)]
+        folders = {Path(f).parent for f in listed} | {Path(".")}
+        partial = [(Path(d) / n).as_posix() for d in sorted(folders)
+                   if (self.path / d).is_dir()
+                   for n in os.listdir(self.path / d) if TEMP_FILE_PATTERN.match(n)]
+        moved = []
+        for rel in [*listed, *partial, MARKER]:
+            src = self.path / rel
+            if not src.is_file():
+                continue
+            dst = keep / rel
+            try:
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(src, dst)
+            except OSError as exc:
+                raise OutputError(f"cannot keep the earlier result of {self.given} in "
+                                  f"{keep}: {describe_os_error(exc)}; nothing new was "
+                                  "written", errno=exc.errno) from None
+            moved.append(rel)
+        for d in sorted(folders, key=lambda p: len(p.parts), reverse=True):
+            if d != Path(".") and (self.path / d).is_dir() and not any((self.path / d).iterdir()):
+                (self.path / d).rmdir()
+        return moved
+
+    def _mkdir(self, folder: Path) -> None:
+        try:
+            folder.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create {folder}: {describe_os_error(exc)}",
+                              errno=exc.errno) from None
+
+    def _write(self, rel: str, do: Callable[[], Any]) -> None:
+        try:
+            do()
+        except OutputError as exc:
+            self._record_failure(rel, str(exc))
+            kept = len(self._manifest.files)
+            raise OutputError(f"could not write {rel} into {self.given}: "
+                              f"{describe_os_error(exc) if exc.errno else exc}; the {kept} "
+                              "files written before are kept (results.json names what "
+                              "failed)", errno=exc.errno) from None
+        if rel not in self._manifest.files:
+            self._manifest.files.append(rel)
+
+    def _register_new(self, folder: Path, before: set[str]) -> None:
+        for p in sorted(folder.iterdir()):
+            rel = f"{folder.name}/{p.name}"
+            if p.is_file() and p.name not in before and rel not in self._manifest.files:
+                self._manifest.files.append(rel)
+
+    def _record_failure(self, what: str, error: str) -> None:
+        self._manifest.failures.append({"what": what, "error": error})
+        if self._results is not None:
+            self._results["output_failures"] = list(self._manifest.failures)
+            self._dump_results(best_effort=True)
+        self._write_marker(best_effort=True)
+
+    def _dump_results(self, *, best_effort: bool = False) -> None:
+        text = json.dumps(self._results, indent=2) + "\n"
+        target = self.path / "results.json"
+        if not best_effort:
+            self._write("results.json", lambda: atomic_write(target, lambda f: f.write(text)))
+            return
+        try:
+            atomic_write(target, lambda f: f.write(text))
+        except OutputError:
+            return
+        if "results.json" not in self._manifest.files:
+            self._manifest.files.append("results.json")
+
+    def _write_failed_results(self, text: str, interrupted: bool) -> None:
+        if self._results is None:
+            self._results = {"lab": self.lab, "status": "interrupted" if interrupted else
+                             "failed", "error": text, "stages_written": self.stages,
+                             "note": "the run did not finish; the data of the stages that "
+                                     "ended are in data/"}
+        self._results["output_failures"] = list(self._manifest.failures)
+        self._dump_results(best_effort=True)
+
+    def _write_marker(self, *, best_effort: bool = False) -> None:
+        text = json.dumps(self._manifest.to_dict(), indent=1) + "\n"
+        try:
+            atomic_write(self.path / MARKER, lambda f: f.write(text))
+        except OutputError:
+            if not best_effort:
+                raise
+
+    def _release(self, *, remove_created: bool) -> None:
+        self._done = True
+        if self._lock is not None:
+            self._lock.release()
+        if remove_created and self._created:
+            try:
+                self.path.rmdir()  # only if still empty
+            except OSError:
+                pass
+
+
+def _inside(root: Path, rel: str) -> bool:
+    p = Path(rel)
+    return not p.is_absolute() and ".." not in p.parts and p.parts[:1] != (EARLIER,)
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _note_to_stderr(text: str) -> None:
+    import sys
+
+    print(f"flexlab: note: {text}", file=sys.stderr)
+
+
+# --- the functions of flexlab 0.1.0, on top of OutputFolder ------------------------------
+def check_output_folder(out: str | os.PathLike) -> OutputPlan:
+    """Refuse an output folder that may not be written (see :meth:`OutputFolder.check`)."""
+    return OutputFolder(out).check()
+
+
+def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> dict[str, Path]:
+    """Write a finished lab result into ``out_dir`` (check, lock, write, commit).
 
     Returns
     -------
     dict
         Paths of ``results``, ``report``, ``figures`` and ``data``.
     """
-    from flexlab.report.lab_report import build_report
-
-    out = Path(out_dir).resolve()
-    check_output_folder(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
-    try:
-        (tmp / "figures").mkdir()
-        (tmp / "data").mkdir()
-        for name, run in result.runs.items():
-            run.to_csv(tmp / "data" / f"{name}.csv")
-            run.to_mat(tmp / "data" / f"{name}.mat")
-        report = build_report(result, lab_title=lab_title, figures_dir=tmp / "figures")
-        (tmp / "report.html").write_text(report.to_html(), encoding="utf-8")
-        (tmp / "results.json").write_text(json.dumps(result.results, indent=2) + "\n",
-                                          encoding="utf-8")
-        _swap_into_place(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"results": out / "results.json", "report": out / "report.html",
-            "figures": out / "figures", "data": out / "data"}
-
-
-def _swap_into_place(tmp: Path, out: Path) -> None:
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; the result is an ordinary folder
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    folder = OutputFolder(out_dir, lab=result.results.get("lab"))
+    folder.check()
+    with folder:
+        return folder.write_lab_result(result, lab_title=lab_title)

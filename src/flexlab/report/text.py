@@ -1,8 +1,49 @@
-"""Small text formatters shared by the reports and the terminal summaries."""
+"""Small text formatters shared by the reports and the terminal summaries.
+
+Results are JSON-ready when a report is built from them: an infinite or undefined
+number is the string ``"inf"``, ``"-inf"`` or ``"nan"``.  :func:`with_numbers` turns
+them back into floats, so that a report's format specifications (``:.2f``) work on
+every value (Python prints ``inf``, ``-inf`` and ``nan`` for them), and the helpers
+below accept both forms.
+"""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+_NON_FINITE = {"inf": float("inf"), "-inf": float("-inf"), "nan": float("nan")}
+
+
+def as_number(v: Any) -> Any:
+    """``"inf"``, ``"-inf"`` and ``"nan"`` as floats; anything else unchanged.
+
+    Examples
+    --------
+    >>> as_number("-inf"), as_number(2.5), as_number("n/a")
+    (-inf, 2.5, 'n/a')
+    """
+    return _NON_FINITE.get(v, v) if isinstance(v, str) else v
+
+
+def with_numbers(obj: Any) -> Any:
+    """A copy of JSON-ready results with the non-finite strings turned back into floats.
+
+    Examples
+    --------
+    >>> with_numbers({"settling_time_s": "inf", "steps": [{"x": "-inf"}], "rule": "worst"})
+    {'settling_time_s': inf, 'steps': [{'x': -inf}], 'rule': 'worst'}
+    >>> f"{with_numbers('-inf'):.1f}"
+    '-inf'
+    """
+    if isinstance(obj, dict):
+        return {k: with_numbers(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [with_numbers(v) for v in obj]
+    if isinstance(obj, tuple):
+        return tuple(with_numbers(v) for v in obj)
+    return as_number(obj)
 
 
 def matrix_text(m) -> str:
@@ -18,10 +59,24 @@ def poles_text(pairs) -> str:
 
 
 def table_value(v) -> float | str:
-    """A number stays a number (right-aligned in tables); ``"inf"``/``"nan"`` stay text."""
-    return v if isinstance(v, (int, float)) else str(v)
+    """A number stays a number (right-aligned in tables), ``"inf"`` and ``"nan"`` included.
+
+    Examples
+    --------
+    >>> table_value("-inf"), table_value(3), table_value(None)
+    (-inf, 3, 'None')
+    """
+    v = as_number(v)
+    return v if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
 
 def fixed(v, digits: int = 3) -> str:
-    """A number with fixed decimals, or the text it stands for (``"inf"``)."""
+    """A number with fixed decimals; ``inf``, ``-inf`` and ``nan`` as such.
+
+    Examples
+    --------
+    >>> fixed(1.23456), fixed("-inf"), fixed(float("nan"), 1)
+    ('1.235', '-inf', 'nan')
+    """
+    v = as_number(v)
     return f"{v:.{digits}f}" if isinstance(v, (int, float)) else str(v)

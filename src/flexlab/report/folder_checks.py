@@ -1,0 +1,166 @@
+"""Checks of an output folder before a run writes into it (used by :mod:`.outputs`).
+
+Each refusal is an :class:`~flexlab.errors.OutputError` with one line that names the
+folder, the reason and what to do; nothing is changed on disk by these checks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+from flexlab.errors import OutputError
+from flexlab.fileio import FolderLock, writable_folder
+
+__all__ = ["check_target", "free_bytes", "read_marker", "stale_temporary_folders"]
+
+#: Files a desktop puts into folders by itself; they do not make a folder "the user's".
+_IGNORED = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
+#: What flexlab 0.1.0 wrote (it had no marker).
+_LEGACY = frozenset({"results.json", "report.html", "figures", "data"})
+_NOTHING = "(nothing was written)"
+
+
+def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
+                 earlier_name: str, locked_by_us: bool = False
+                 ) -> tuple[str, dict[str, Any] | None]:
+    """Refuse a folder flexlab may not write; else its state and the earlier marker.
+
+    ``locked_by_us`` skips the test for another run's lock (the caller holds it).
+
+    Returns
+    -------
+    state, marker
+        ``"new"``, ``"empty"``, ``"earlier result"`` or ``"interrupted result"``, and
+        the marker of the earlier result (None for a new or empty folder).
+
+    Raises
+    ------
+    OutputError
+        See :mod:`flexlab.report.outputs` for the rules.
+    """
+    if path.is_symlink() and not path.exists():
+        raise OutputError(f"--out {given} is a broken symbolic link; remove it or choose "
+                          f"another --out {_NOTHING}")
+    real = path.resolve()
+    cwd = Path.cwd().resolve()
+    if real == cwd or real in cwd.parents:
+        what = "the current folder" if real == cwd else "a folder that contains the current one"
+        raise OutputError(f"--out {given} is {what}; a run writes into a folder of its own: "
+                          f"give e.g. --out flexlab-out {_NOTHING}")
+    if real == Path.home().resolve() or real == Path(real.anchor):
+        what = "the root folder" if real == Path(real.anchor) else "your home folder"
+        raise OutputError(f"--out {given} is {what}; a run writes into a folder of its own: "
+                          f"give e.g. --out {Path(given) / 'flexlab-out'} {_NOTHING}")
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"output path {given} exists and is not a folder; choose another "
+                          f"--out {_NOTHING}")
+    if not path.exists():
+        ancestor = _nearest_existing(real)
+        if not ancestor.is_dir():
+            raise OutputError(f"cannot create the output folder {given}: {ancestor} is a file, "
+                              f"not a folder {_NOTHING}")
+        problem = writable_folder(ancestor)
+        if problem:
+            raise OutputError(f"cannot create the output folder {given}: {ancestor} {problem}; "
+                              f"choose another --out {_NOTHING}")
+        return "new", None
+    if os.path.ismount(real):
+        raise OutputError(f"--out {given} is a mount point (a whole disk or file system); a run "
+                          f"writes into a folder of its own: give e.g. --out "
+                          f"{Path(given) / 'flexlab-out'} {_NOTHING}")
+    st = real.stat()
+    if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
+        raise OutputError(f"output folder {given} belongs to another user (uid {st.st_uid}); "
+                          f"flexlab writes only into your own folders: choose another --out "
+                          f"{_NOTHING}")
+    problem = writable_folder(real)
+    if problem:
+        raise OutputError(f"output folder {given} {problem}; choose another --out {_NOTHING}")
+    entries = sorted(n for n in os.listdir(real) if n not in _IGNORED and n != lock_name)
+    if not entries:
+        return "empty", None
+    marker_path = real / marker_name
+    if not marker_path.exists():
+        raise OutputError(_foreign_message(given, entries, marker_name))
+    marker = read_marker(marker_path)
+    if marker is None or marker.get("kind") != "lab-run":
+        raise OutputError(f"output folder {given} has a damaged or unknown flexlab marker "
+                          f"({marker_name}); move the folder away or choose another --out "
+                          f"{_NOTHING}")
+    earlier = real / earlier_name
+    ours = any(str(e).split("/")[0] == earlier_name for e in marker.get("earlier_runs", []))
+    if earlier.exists() and not ours:
+        raise OutputError(f"output folder {given} has a {earlier_name} entry that flexlab did "
+                          f"not make; rename it or choose another --out {_NOTHING}")
+    holder = None if locked_by_us else FolderLock(real, lock_name).holder()
+    if holder is not None:
+        raise OutputError(f"another flexlab run (pid {holder.get('pid', '?')} on "
+                          f"{holder.get('host', '?')}, started {holder.get('started_utc', '?')}) "
+                          f"is writing into {given}; wait for it to finish or choose another "
+                          "--out")
+    return ("interrupted result" if marker.get("state") == "running" else "earlier result",
+            marker)
+
+
+def _foreign_message(given: Path, entries: list[str], marker_name: str) -> str:
+    if set(entries) <= _LEGACY and "results.json" in entries:
+        return (f"output folder {given} holds an older flexlab result without the "
+                f"{marker_name} marker that marks the folders flexlab may write into; move it "
+                f"away or choose another --out {_NOTHING}")
+    shown = ", ".join(entries[:5]) + (f" and {len(entries) - 5} more" if len(entries) > 5 else "")
+    return (f"output folder {given} is not empty and holds no earlier flexlab result (no "
+            f"{marker_name} marker; it has {shown}); choose another --out {_NOTHING}")
+
+
+def free_bytes(path: Path) -> int:
+    """Free space (bytes) on the disk that holds ``path`` or would hold it."""
+    try:
+        return int(shutil.disk_usage(_nearest_existing(path)).free)
+    except OSError:
+        return 0
+
+
+def read_marker(path: Path) -> dict[str, Any] | None:
+    """The content of a marker file, or None if it is missing or damaged."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("flexlab_output") == 1 else None
+
+
+def stale_temporary_folders(path: Path) -> list[str]:
+    """Notes about temporary folders that killed runs of flexlab 0.1.0 left beside ``path``.
+
+    They may hold the data of that run, so they are reported, not deleted.
+    """
+    parent = path.parent
+    if not parent.is_dir():
+        return []
+    name = re.escape(path.name)
+    pattern = re.compile(rf"^\.{name}\.([A-Za-z0-9_]{{8}}\.part|old-\d+)$")
+    notes = []
+    try:
+        entries = sorted(os.listdir(parent))
+    except OSError:
+        return []
+    for entry in entries:
+        p = parent / entry
+        if pattern.match(entry) and p.is_dir() and not p.is_symlink():
+            size = sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+            notes.append(f"{p} ({size / 1e6:.1f} MB) is a temporary folder an interrupted "
+                         "earlier run left; it may hold that run's data: look inside, then "
+                         "move or delete it")
+    return notes
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
