@@ -10,30 +10,43 @@ Every value comes back in SI units (radians for angles).
   known angle-like signal without a unit (plain ``alpha``) is refused, because
   a silent mix-up of degrees and radians would corrupt every result, unless
   ``units=`` says what it is.
+  Two columns for one signal (``alpha_deg`` and ``alpha_rad``) are ambiguous and
+  refused unless ``units=`` (or a signal name with a unit, ``alpha_rad``) picks one.
+  The file is parsed in blocks (:mod:`flexlab.csv_table`): memory stays below the
+  file's size plus the array.
 * **MAT** (what the workbooks' Simulink scopes save): ``data_<signal>`` with the
   time in the first column and the measured value in the last (N x 2, or N x 3
   for ``data_theta`` = time, setpoint, measured), or the transpose (time in the
-  first row), or a Simulink "structure with time".  Angles are in degrees by
-  QUARC convention (``mat_units="deg"``), as :meth:`flexlab.runs.Run.to_mat`
-  writes them; voltages are in volts.
+  first row), or a Simulink "structure with time"; or QUARC's **To File** layout
+  (a matrix, first row time, one column per sample, often called ``ans``), chosen
+  with ``var="ans"`` or ``var="ans:3"`` (MATLAB's ``ans(3,:)``) when the file does
+  not say which row is the signal (:mod:`flexlab.mat_records`).  Angles are in
+  degrees by QUARC convention (``mat_units="deg"``), as :meth:`flexlab.runs.Run.to_mat`
+  writes them; cart positions in millimetres, as the cart labs' scopes record them;
+  voltages in volts.  Complex data are refused.
 * **NPZ** as written by :meth:`flexlab.runs.Run.to_npz` (SI already).
+
+:func:`read_signals` reads several records for one identification and refuses the
+same file given twice and two files holding the same samples.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from flexlab.csv_table import read_csv_table
 from flexlab.errors import DataError
+from flexlab.mat_records import load_mat, pick_record, record_of
 from flexlab.runs import SIGNAL_UNITS, Run, column_name
 from flexlab.units import RAD_PER_DEG
 
-__all__ = ["SUPPORTED_EXTENSIONS", "read_run", "read_signal"]
+__all__ = ["SUPPORTED_EXTENSIONS", "read_run", "read_signal", "read_signals"]
 
 SUPPORTED_EXTENSIONS = (".csv", ".mat", ".npz")
 MIN_ROWS = 10
@@ -45,7 +58,8 @@ _UNITS = {
     "rad/s": ("rate", 1.0), "rad_per_s": ("rate", 1.0),
     "deg/s": ("rate", RAD_PER_DEG), "deg_per_s": ("rate", RAD_PER_DEG),
     "v": ("voltage", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3), "cm": ("length", 1e-2),
-    "m/s": ("speed", 1.0), "m_per_s": ("speed", 1.0),
+    "m/s": ("speed", 1.0), "m_per_s": ("speed", 1.0), "mm/s": ("speed", 1e-3),
+    "mm_per_s": ("speed", 1e-3),
 }
 _QUANTITY = {"s": "time", "rad": "angle", "rad/s": "rate", "V": "voltage", "m": "length",
              "m/s": "speed"}
@@ -60,7 +74,8 @@ _BRACKETED = re.compile(r"(.+?)\s*[(\[]\s*([^)\]]+?)\s*[)\]]")
 
 
 def read_signal(path: str | os.PathLike, *, signal: str = "alpha", mat_units: str = "deg",
-                units: str | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+                units: str | None = None,
+                var: str | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """Read the time and one signal from a data file.
 
     Parameters
@@ -72,8 +87,11 @@ def read_signal(path: str | os.PathLike, *, signal: str = "alpha", mat_units: st
     mat_units : {"deg", "rad"}
         Unit of angles in a MAT file (QUARC scopes record degrees).
     units : str, optional
-        Unit of a CSV column whose name carries none (``"rad"``, ``"deg"``, ...);
-        ignored for columns that name their unit.
+        Unit of a CSV column whose name carries none (``"rad"``, ``"deg"``, ...), and
+        the column to take when several hold the signal (``alpha_deg``, ``alpha_rad``).
+    var : str, optional
+        MAT variable to read (``"ans"``), and its row (``"ans:3"``, MATLAB's
+        ``ans(3,:)``) when it holds several signals; see :mod:`flexlab.mat_records`.
 
     Returns
     -------
@@ -94,8 +112,11 @@ def read_signal(path: str | os.PathLike, *, signal: str = "alpha", mat_units: st
     """
     p = _existing(path)
     ext = p.suffix.lower()
+    signal, units = _signal_and_unit(signal, units)
+    if var is not None and ext != ".mat":
+        raise DataError(f"--var chooses a variable of a MAT file; {p.name} is not one")
     if ext == ".csv":
-        header, data = _read_csv_table(p)
+        header, data = read_csv_table(p, min_rows=MIN_ROWS)
         t = _time_column(p, header, data)
         col, unit = _find_column(p, header, signal, units)
         factor = _factor(p, header[col], signal, unit)
@@ -103,7 +124,7 @@ def read_signal(path: str | os.PathLike, *, signal: str = "alpha", mat_units: st
         where = f"column {header[col]!r}"
         note = "" if factor == 1.0 else f" ({unit} -> {SIGNAL_UNITS.get(signal, 'SI')})"
     elif ext == ".mat":
-        t, values, where, note = _read_mat_signal(p, signal, mat_units)
+        t, values, where, note = _read_mat_signal(p, signal, mat_units, var)
     else:
         t, values, where, note = _read_npz_signal(p, signal)
     _check_time(p, t)
@@ -133,9 +154,13 @@ def read_run(path: str | os.PathLike) -> Run:
     signals: dict[str, np.ndarray] = {}
     if ext == ".mat":
         t = None
-        mat = _load_mat(p)
+        mat = load_mat(p)
+        to_file = [k for k in mat if f"{k}_rows" in mat]
+        if not any(k.startswith("data_") for k in mat) and to_file:
+            return _to_file_run(p, mat, to_file[0], meta)
         for var in sorted(k for k in mat if k.startswith("data_")):
-            tt, cols = _mat_array(p, var, mat[var])
+            rec = record_of(p, mat, var)
+            tt, cols = rec.time, rec.columns
             t = tt if t is None else t
             if tt.shape != t.shape or not np.allclose(tt, t):
                 raise DataError(f"{p.name}: {var} has other sample times than the rest")
@@ -146,11 +171,13 @@ def read_run(path: str | os.PathLike) -> Run:
         if "setpoint" in signals and np.all(np.isnan(signals["setpoint"])):
             del signals["setpoint"]  # Run.to_mat fills a missing setpoint with NaN
         if t is None:
-            raise DataError(f"{p.name} has no data_* variables; it has: {_names(mat)}")
+            raise DataError(f"{p.name} has no data_* variables; it has: "
+                            f"{', '.join(sorted(mat)) or '(none)'}")
     else:
-        header, data = _read_csv_table(p)
+        header, data = read_csv_table(p, min_rows=MIN_ROWS)
         t = _time_column(p, header, data)
         tcol = _time_index(header)
+        _refuse_repeated_columns(p, header)
         for col, label in enumerate(header):
             if col == tcol:
                 continue
@@ -167,38 +194,6 @@ def read_run(path: str | os.PathLike) -> Run:
 
 
 # --- CSV ------------------------------------------------------------------------
-def _read_csv_table(p: Path) -> tuple[list[str], np.ndarray]:
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"cannot read {p.name}: {exc}") from None
-    lines = [ln for ln in text.splitlines() if ln.strip()]
-    if not lines:
-        raise DataError(f"{p.name} is empty")
-    head = lines[0].lstrip("#").strip()
-    delim = next((d for d in (",", ";", "\t") if d in head), None)
-    rows = list(csv.reader([head, *lines[1:]], delimiter=delim or ","))
-    header = [h.strip() for h in rows[0]]
-    if all(_is_number(h) for h in header):
-        raise DataError(f"{p.name} has no header row; the first line must name the columns "
-                        "(e.g. time_s,alpha_rad)")
-    body = rows[1:]
-    if len(body) < MIN_ROWS:
-        raise DataError(f"{p.name} has only {len(body)} data rows; at least {MIN_ROWS} needed")
-    data = np.empty((len(body), len(header)))
-    for r, row in enumerate(body, start=2):
-        if len(row) != len(header):
-            raise DataError(f"{p.name}, line {r}: {len(row)} fields, the header has "
-                            f"{len(header)}")
-        for c, cell in enumerate(row):
-            try:
-                data[r - 2, c] = float(cell)
-            except ValueError:
-                raise DataError(f"{p.name}, line {r}: non-numeric value {cell.strip()!r} in "
-                                f"column {header[c]!r}") from None
-    return header, data
-
-
 def _split_name(label: str) -> tuple[str, str | None]:
     """``'alpha (deg)'`` -> ``('alpha', 'deg')``; ``'theta_dot_rad_per_s'`` -> theta_dot."""
     s = label.strip()
@@ -236,18 +231,52 @@ def _time_column(p: Path, header: list[str], data: np.ndarray) -> np.ndarray:
 def _find_column(p: Path, header: list[str], signal: str,
                  units: str | None) -> tuple[int, str | None]:
     wanted = {_norm(signal), *_ALIASES.get(signal, ())}
-    for col, label in enumerate(header):
-        base, unit = _split_name(label)
-        if base in wanted:
-            if unit is None:
-                if units is None and SIGNAL_UNITS.get(signal, "") not in ("", "V", "s"):
-                    raise DataError(
-                        f"{p.name}: column {label!r} has no unit; rename it {base}_rad or "
-                        f"{base}_deg, or give the unit (--units rad|deg on the command line, "
-                        "units= in Python)")
-                unit = units.lower() if units else None
-            return col, unit
-    raise DataError(f"{p.name} has no column for {signal!r}; columns found: {', '.join(header)}")
+    _refuse_repeated_columns(p, header)
+    hits = [(col, label, *_split_name(label)) for col, label in enumerate(header)]
+    hits = [(col, label, unit) for col, label, base, unit in hits if base in wanted]
+    if not hits:
+        raise DataError(f"{p.name} has no column for {signal!r}; columns found: "
+                        f"{', '.join(header)}")
+    if len(hits) > 1:
+        chosen = [h for h in hits if units is not None and h[2] == units.lower()]
+        if len(chosen) != 1:
+            labels = ", ".join(repr(h[1]) for h in hits)
+            choices = " or ".join(f"--units {h[2]}" for h in hits if h[2])
+            raise DataError(f"{p.name} has {len(hits)} columns for {signal!r} ({labels}): "
+                            f"ambiguous; choose one with {choices or '--units'} (units= in "
+                            "Python)")
+        hits = chosen
+    col, label, unit = hits[0]
+    if unit is None:
+        if units is None and SIGNAL_UNITS.get(signal, "") not in ("", "V", "s"):
+            base = _split_name(label)[0]
+            raise DataError(
+                f"{p.name}: column {label!r} has no unit; rename it {base}_rad or "
+                f"{base}_deg, or give the unit (--units rad|deg on the command line, "
+                "units= in Python)")
+        unit = units.lower() if units else None
+    return col, unit
+
+
+def _refuse_repeated_columns(p: Path, header: list[str]) -> None:
+    seen: set[str] = set()
+    for label in header:
+        key = _norm(label)
+        if key in seen:
+            raise DataError(f"{p.name}: column {label!r} appears twice in the header; rename "
+                            "one of them")
+        seen.add(key)
+
+
+def _signal_and_unit(signal: str, units: str | None) -> tuple[str, str | None]:
+    """``alpha_rad`` as a signal name means signal ``alpha``, unit ``rad``."""
+    base, unit = _split_name(signal)
+    if unit is not None and unit in _UNITS and base in SIGNAL_UNITS and signal not in SIGNAL_UNITS:
+        if units is not None and units.lower() != unit:
+            raise DataError(f"signal {signal!r} names the unit {unit}, but the unit {units} was "
+                            "given too; give one of them")
+        return base, unit
+    return signal, units
 
 
 def _factor(p: Path, label: str, signal: str, unit: str | None) -> float:
@@ -273,69 +302,62 @@ def _is_number(cell: str) -> bool:
 
 
 # --- MAT ------------------------------------------------------------------------
-def _load_mat(p: Path) -> dict:
-    from scipy.io import loadmat
-
-    try:
-        mat = loadmat(p, squeeze_me=False, struct_as_record=False)
-    except Exception as exc:  # scipy raises several types for a file that is not MAT
-        raise DataError(f"cannot read {p.name} as a MAT file: {exc}") from None
-    return {k: v for k, v in mat.items() if not k.startswith("__")}
-
-
-def _names(mat: dict) -> str:
-    return ", ".join(sorted(mat)) or "(none)"
-
-
-def _mat_array(p: Path, var: str, raw) -> tuple[np.ndarray, np.ndarray]:
-    """Time and the value columns of a MAT variable (matrix or structure with time)."""
-    if isinstance(raw, np.ndarray) and raw.dtype == object and raw.size == 1:
-        raw = raw.item()
-    if hasattr(raw, "_fieldnames") and "time" in raw._fieldnames:  # Simulink struct
-        t = np.asarray(raw.time, dtype=float).ravel()
-        values = raw.signals
-        values = values.item() if isinstance(values, np.ndarray) and values.size == 1 else values
-        vals = np.asarray(getattr(values, "values", values), dtype=float)
-        vals = vals.reshape(t.size, -1) if vals.size % max(t.size, 1) == 0 else vals
-        return t, vals
-    try:
-        a = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise DataError(f"{p.name}: {var} is not a numeric matrix") from None
-    if a.ndim != 2 or min(a.shape) < 2:
-        raise DataError(f"{p.name}: {var} has shape {a.shape}; expected N x 2 with time in the "
-                        "first column (or 2 x N with time in the first row)")
-    if a.shape[0] < a.shape[1]:  # time in the first row
-        a = a.T
-    return a[:, 0], a[:, 1:]
-
-
 def _mat_scale(signal: str, values: np.ndarray, mat_units: str) -> np.ndarray:
     if SIGNAL_UNITS.get(signal) in ("rad", "rad/s") and mat_units.lower() == "deg":
         return values * RAD_PER_DEG
     return values
 
 
-def _read_mat_signal(p: Path, signal: str, mat_units: str):
+def _row_matches(signal: str):
+    wanted = {_norm(signal), *_ALIASES.get(signal, ())}
+    return lambda name: _split_name(name)[0] in wanted
+
+
+def _read_mat_signal(p: Path, signal: str, mat_units: str, var: str | None):
     if mat_units.lower() not in ("deg", "rad"):
         raise DataError(f"mat_units must be 'deg' or 'rad', got {mat_units!r}")
-    mat = _load_mat(p)
+    mat = load_mat(p)
     candidates = (f"data_{signal}", *(f"data_{a}" for a in _ALIASES.get(signal, ())))
-    column = -1
-    if signal == "setpoint" and "data_setpoint" not in mat:
-        candidates, column = ("data_theta",), 0  # time, setpoint, measured
-    var = next((c for c in candidates if c in mat), None)
-    if var is None:
-        raise DataError(f"{p.name} has no variable {candidates[0]!r}; variables found: "
-                        f"{_names(mat)}")
-    t, cols = _mat_array(p, var, mat[var])
-    if signal == "setpoint" and column == 0 and cols.shape[1] < 2:
-        raise DataError(f"{p.name}: data_theta has no setpoint column")
-    values = _mat_scale(signal, cols[:, column], mat_units)
-    if var in _MAT_MM:
-        return t, values * 1e-3, f"variable {var!r}", " (mm -> m)"
+    if signal == "setpoint" and var is None and "data_setpoint" not in mat:
+        if "data_theta" not in mat:
+            raise DataError(f"{p.name} has no variable 'data_setpoint' or 'data_theta'; "
+                            f"variables found: {', '.join(sorted(mat)) or '(none)'}")
+        rec = record_of(p, mat, "data_theta")  # time, setpoint, measured
+        if rec.columns.shape[1] < 2:
+            raise DataError(f"{p.name}: data_theta has no setpoint column")
+        return rec.time, _mat_scale(signal, rec.columns[:, 0], mat_units), \
+            "variable 'data_theta'", " (deg -> rad)" if mat_units.lower() == "deg" else ""
+    rec, column, row_name = pick_record(p, mat, signal, var, candidates, _row_matches(signal))
+    values = rec.columns[:, column]
+    details = [] if rec.columns.shape[1] == 1 else \
+        [f"{'row' if rec.layout == 'to-file' else 'column'} {column + 2}"]
+    if rec.layout == "to-file" and rec.var not in candidates:
+        details.append("To File layout")
+    where = f"variable {rec.var!r}" + (f" ({', '.join(details)})" if details else "")
+    if row_name is not None:
+        unit = _split_name(row_name)[1]
+        factor = _factor(p, row_name, signal, unit)
+        note = "" if factor == 1.0 else f" ({unit} -> {SIGNAL_UNITS.get(signal, 'SI')})"
+        return rec.time, values * factor, where, note
+    if rec.var in _MAT_MM or (rec.var not in candidates and
+                              SIGNAL_UNITS.get(signal) in ("m", "m/s")):
+        return rec.time, values * 1e-3, where, " (mm -> m)"
     converted = SIGNAL_UNITS.get(signal) in ("rad", "rad/s") and mat_units.lower() == "deg"
-    return t, values, f"variable {var!r}", " (deg -> rad)" if converted else ""
+    return rec.time, _mat_scale(signal, values, mat_units), where, \
+        " (deg -> rad)" if converted else ""
+
+
+def _to_file_run(p: Path, mat: dict, var: str, meta: dict) -> Run:
+    rec = record_of(p, mat, var)
+    if rec.names is None:
+        raise DataError(f"{p.name}: the rows of {var} are not named; read one signal with "
+                        "read_signal(..., var=...)")
+    signals = {}
+    for i, label in enumerate(rec.names):
+        base, unit = _split_name(label)
+        signals[base] = rec.columns[:, i] * _factor(p, label, base, unit)
+    _check_time(p, rec.time)
+    return Run(rec.time, signals, meta)
 
 
 # --- NPZ ------------------------------------------------------------------------
@@ -349,16 +371,100 @@ def _read_npz_signal(p: Path, signal: str):
 
 def _read_npz_run(p: Path) -> Run:
     try:
+        with open(p, "rb") as f:
+            magic = f.read(4)
+    except OSError as exc:
+        raise DataError(f"cannot read {p.name}: {exc.strerror}") from None
+    if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
+        raise DataError(f"{p.name} is not an NPZ file (not a zip archive of numpy arrays)")
+    try:
         with np.load(p, allow_pickle=False) as f:
             arrays = {k: np.asarray(f[k]) for k in f.files}
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            raise DataError(f"{p.name} holds Python objects (pickled arrays), which flexlab "
+                            "does not load; save plain numeric arrays") from None
+        raise DataError(f"cannot read {p.name} as an NPZ file: {exc}") from None
     except Exception as exc:  # zipfile / numpy raise several types for a bad file
         raise DataError(f"cannot read {p.name} as an NPZ file: {exc}") from None
     if "time" not in arrays:
-        raise DataError(f"{p.name} has no 'time' array; arrays found: {', '.join(arrays)}")
-    meta = json.loads(str(arrays.pop("meta"))) if "meta" in arrays else {}
-    t = arrays.pop("time").astype(float)
+        raise DataError(f"{p.name} has no 'time' array; arrays found: "
+                        f"{', '.join(arrays) or '(none)'}")
+    meta: dict = {}
+    if "meta" in arrays:
+        try:
+            meta = json.loads(str(arrays.pop("meta")))
+        except ValueError:
+            raise DataError(f"{p.name}: its 'meta' array is not JSON; it was not written by "
+                            "flexlab (or was damaged)") from None
+        if not isinstance(meta, dict):
+            raise DataError(f"{p.name}: its 'meta' array is not a JSON object")
+    t = _numeric_1d(p, "time", arrays.pop("time"))
     _check_time(p, t)
-    return Run(t, {k: v.astype(float) for k, v in arrays.items()}, meta)
+    signals = {}
+    for name, values in arrays.items():
+        v = _numeric_1d(p, name, values)
+        if v.shape != t.shape:
+            raise DataError(f"{p.name}: {name} has {v.size} samples, time has {t.size}")
+        signals[name] = v
+    return Run(t, signals, meta)
+
+
+def _numeric_1d(p: Path, name: str, a: np.ndarray) -> np.ndarray:
+    if a.dtype.kind == "c":
+        raise DataError(f"{p.name}: {name} holds complex numbers; a measured record is real")
+    if a.dtype.kind not in "fiub":
+        raise DataError(f"{p.name}: {name} is not numeric (dtype {a.dtype})")
+    if a.ndim != 1:
+        raise DataError(f"{p.name}: {name} has shape {a.shape}; expected one value per sample "
+                        "(a 1-D array)")
+    return a.astype(float)
+
+
+# --- several records ------------------------------------------------------------
+def read_signals(paths: Sequence[str | os.PathLike], **options) -> list[tuple]:
+    """Read one signal from each of several files (for one identification).
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+        The files.
+    **options
+        Passed to :func:`read_signal` (``signal``, ``mat_units``, ``units``, ``var``).
+
+    Returns
+    -------
+    list of (time_s, values, description)
+
+    Raises
+    ------
+    DataError
+        A file given twice (also through another name or a link), two files holding the
+        same samples (a copy would count one record twice), or any error of
+        :func:`read_signal` (the message names the file).
+
+    Examples
+    --------
+    >>> read_signals(["free.csv", "./free.csv"])  # doctest: +SKIP
+    DataError: free.csv is given twice (as 'free.csv' and './free.csv'); ...
+    """
+    seen: list[tuple[Path, str]] = []
+    for path in paths:
+        p = _existing(path)
+        for q, name in seen:
+            if os.path.samefile(p, q):
+                raise DataError(f"{p.name} is given twice (as {name!r} and {str(path)!r}); "
+                                "each record counts once: give every file once")
+        seen.append((p, str(path)))
+    out = []
+    for path in paths:
+        t, values, what = read_signal(path, **options)
+        for (t0, v0, _), (_q, name) in zip(out, seen, strict=False):
+            if t0.shape == t.shape and np.array_equal(t0, t) and np.array_equal(v0, values):
+                raise DataError(f"{path} holds the same samples as {name}; a copy would count "
+                                "one record twice: give each record once")
+        out.append((t, values, what))
+    return out
 
 
 # --- checks ---------------------------------------------------------------------
@@ -367,6 +473,8 @@ def _existing(path) -> Path:
     if p.suffix.lower() not in SUPPORTED_EXTENSIONS:
         raise DataError(f"unsupported file type {p.suffix or '(none)'!r} for {p.name}; "
                         f"supported: {', '.join(SUPPORTED_EXTENSIONS)}")
+    if p.is_dir():
+        raise DataError(f"{p} is a folder, not a data file")
     if not p.is_file():
         raise DataError(f"data file not found: {p}")
     if p.stat().st_size == 0:

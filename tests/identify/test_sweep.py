@@ -41,5 +41,5 @@ def test_record_without_resonance_is_refused():
         identify_sweep(t, np.zeros(t.size), inertia=1e-3)
     with pytest.raises(DataError, match="inertia must be positive"):
         identify_sweep(t, np.zeros(t.size), inertia=0.0)
-    with pytest.raises(DataError, match="band_Hz must be"):
+    with pytest.raises(DataError, match=r"the band must be \(low, high\)"):
         identify_sweep(t, np.zeros(t.size), inertia=1e-3, band_Hz=(5, 1))

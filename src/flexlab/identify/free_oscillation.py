@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 
 from flexlab.errors import DataError, ParameterError, SpecificationError
+from flexlab.identify.checks import MAX_PERIOD_S, check_period, check_record
 
 Polarity = Literal["positive", "negative", "both"]
 Kind = Literal["rotary", "translational"]
@@ -207,7 +208,7 @@ def find_oscillation_peaks(
     if polarity not in ("positive", "negative", "both"):
         raise SpecificationError(
             f"unknown polarity {polarity!r}; use 'positive', 'negative' or 'both'")
-    t, x = _validated(time, signal, name)
+    t, x, _step = check_record(time, signal, name=name)
     keep = np.ones(t.shape, dtype=bool)
     if start_s is not None:
         keep &= t >= start_s
@@ -295,7 +296,7 @@ def identify_free_oscillation(
     decrement: Literal["auto", "least-squares", "endpoints"] = "auto",
     kind: Kind = "rotary", offset: float | None = None, start_s: float | None = None,
     stop_s: float | None = None, min_fraction: float = 0.05, noise_factor: float = 5.0,
-    name: str = "alpha",
+    name: str = "alpha", max_period_s: float | None = MAX_PERIOD_S,
 ) -> FreeOscillationResult:
     """Identify natural frequency, damping ratio, stiffness and damping.
 
@@ -321,11 +322,15 @@ def identify_free_oscillation(
         Naming in :meth:`FreeOscillationResult.to_dict` and in messages.
     polarity, offset, start_s, stop_s, min_fraction, noise_factor, name
         As in :func:`find_oscillation_peaks`.
+    max_period_s : float or None
+        Longest plausible period (s); a longer one is refused as a time unit mix-up
+        (milliseconds under a seconds header).  None accepts any.
 
     Raises
     ------
     DataError
-        No usable decaying oscillation, or a malformed record.
+        No usable decaying oscillation, a malformed or unevenly sampled record
+        (:func:`flexlab.identify.checks.check_record`), or an implausible period.
     ParameterError
         ``inertia`` not positive and finite.
 
@@ -377,6 +382,7 @@ def identify_free_oscillation(
             f"amplitude ratio {amplitude[0] / amplitude[-1]:.4f} over {n_periods:g} periods); "
             "make sure the system was released and nothing drives it, then record again")
     period = float(peaks.times_s[-1] - peaks.times_s[0]) / n_periods
+    check_period(period, name=name, max_period_s=max_period_s)
     return _result(delta, period, inertia, n_periods, peaks.times_s, peaks.values,
                    peaks.offset, method, kind, polarity)
 
@@ -444,26 +450,6 @@ def _positive_inertia(value, kind: str) -> float:
     if not (np.isfinite(v) and v > 0):
         raise ParameterError(f"the {what} must be positive and finite, got {value!r}")
     return v
-
-
-def _validated(time, signal, name: str) -> tuple[np.ndarray, np.ndarray]:
-    t = np.asarray(time, dtype=float)
-    x = np.asarray(signal, dtype=float)
-    if t.ndim != 1 or x.ndim != 1:
-        raise DataError(f"time and {name!r} must be one-dimensional, got shapes "
-                        f"{t.shape} and {x.shape}")
-    if t.shape != x.shape:
-        raise DataError(f"time has {t.size} samples but {name!r} has {x.size}")
-    if not np.all(np.isfinite(t)):
-        raise DataError("time contains NaN or infinite values")
-    if not np.all(np.isfinite(x)):
-        raise DataError(f"{name!r} contains {int(np.sum(~np.isfinite(x)))} NaN or infinite "
-                        "values; remove or fill them first")
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        raise DataError(f"time is not strictly increasing (at sample {bad[0] + 1}: "
-                        f"{t[bad[0]]:g} s then {t[bad[0] + 1]:g} s)")
-    return t, x
 
 
 def _dominant_period(seg: np.ndarray, dt: float) -> float:

@@ -92,8 +92,9 @@ def average_free_oscillations(results: Sequence[FreeOscillationResult], *,
     Raises
     ------
     DataError
-        No records, a label count that does not match, or records with different
-        inertias or kinds (they cannot be averaged into one stiffness).
+        No records, a label count that does not match, the same record twice (equal
+        peaks), or records with different inertias or kinds (they cannot be averaged
+        into one stiffness).
 
     Examples
     --------
@@ -116,6 +117,14 @@ def average_free_oscillations(results: Sequence[FreeOscillationResult], *,
             raise DataError(f"record {lab!r} was identified with inertia {r.inertia:g} "
                             f"({r.kind}), the first with {inertia:g} ({kind}); identify every "
                             "record with the same inertia before averaging")
+    for i, a in enumerate(results):
+        for j in range(i):
+            b = results[j]
+            if a.method != "two-peaks" and a.peak_times_s.size and np.array_equal(a.peak_times_s, b.peak_times_s) and \
+                    np.array_equal(a.peak_values, b.peak_values):
+                raise DataError(f"records {labels[j]!r} and {labels[i]!r} have the same peaks: "
+                                "one measurement given twice would count twice in the "
+                                "average; give each record once")
     delta = float(np.mean([r.log_decrement for r in results]))
     period = float(np.mean([r.period_s for r in results]))
     n_periods = float(np.mean([float(r.n_periods) for r in results]))
@@ -150,6 +159,14 @@ def identify_repeated(records: Sequence[tuple[Any, Any]], *, inertia: float,
         f"record {i}" for i in range(1, len(records) + 1))
     if len(labels) != len(records):
         raise DataError(f"{len(labels)} labels for {len(records)} records")
+    for i, (t, y) in enumerate(records):
+        for j in range(i):
+            t0, y0 = records[j]
+            if np.array_equal(np.asarray(t0), np.asarray(t)) and \
+                    np.array_equal(np.asarray(y0), np.asarray(y)):
+                raise DataError(f"records {labels[j]!r} and {labels[i]!r} hold the same "
+                                "samples: one measurement given twice would count twice in "
+                                "the average; give each record once")
     out = []
     for lab, (t, y) in zip(labels, records, strict=True):
         try:

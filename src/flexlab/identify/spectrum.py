@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexlab.errors import DataError
+from flexlab.identify.checks import check_record
 
 
 @dataclass(frozen=True)
@@ -56,21 +57,8 @@ class SpectralPeak:
 
 
 def _prepare(time, signal) -> tuple[np.ndarray, float]:
-    t = np.asarray(time, dtype=float)
-    y = np.asarray(signal, dtype=float)
-    if t.shape != y.shape or t.ndim != 1:
-        raise DataError(f"time and signal must be 1-D arrays of the same length; got {t.shape} "
-                        f"and {y.shape}")
-    if t.size < 16:
-        raise DataError(f"a spectrum needs at least 16 samples; got {t.size}")
-    if not np.all(np.isfinite(y)):
-        raise DataError("the signal contains NaN or infinite values; remove or fill them first")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        raise DataError("time is not strictly increasing")
-    if np.ptp(dt) > 1e-6 * np.mean(dt) + 1e-12:
-        raise DataError("the record is not evenly sampled; resample it to a fixed step first")
-    return y - y.mean(), float(np.mean(dt))
+    _t, y, dt = check_record(time, signal, name="the signal", min_samples=16)
+    return y - y.mean(), dt
 
 
 def amplitude_spectrum(time, signal) -> Spectrum:

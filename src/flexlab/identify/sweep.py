@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexlab.errors import DataError
+from flexlab.identify.checks import check_band, check_record
 from flexlab.identify.spectrum import SpectralPeak, Spectrum, power_spectrum, spectrum_peaks
 
 #: A resonance is "clear" when its peak is this many times the band's median power.
@@ -101,8 +102,9 @@ def identify_sweep(time, signal, *, inertia: float, band_Hz: tuple[float, float]
     Raises
     ------
     DataError
-        For an unusable record (too short, uneven, not finite), a bad band or
-        inertia, or a spectrum without a clear resonance in the band.
+        For an unusable record (too short, uneven, not finite), a band that is
+        malformed or reaches beyond the record's Nyquist frequency, a bad inertia, or
+        a spectrum without a clear resonance in the band.
 
     Examples
     --------
@@ -115,13 +117,13 @@ def identify_sweep(time, signal, *, inertia: float, band_Hz: tuple[float, float]
     """
     if not (np.isfinite(inertia) and inertia > 0):
         raise DataError(f"the inertia must be positive (kg*m^2); got {inertia!r}")
-    lo, hi = (float(v) for v in band_Hz)
-    if not (0 <= lo < hi):
-        raise DataError(f"band_Hz must be (low, high) with 0 <= low < high (--min-hz, --max-hz "
-                        f"on the command line); got {band_Hz!r}")
+    try:
+        lo, hi = (float(v) for v in band_Hz)
+    except (TypeError, ValueError):
+        raise DataError(f"band_Hz must be (low, high) in Hz; got {band_Hz!r}") from None
+    _t, _y, dt = check_record(time, signal, name=name, min_samples=16)
+    check_band(lo, hi, sample_time_s=dt)
     spectrum = power_spectrum(time, signal, n_fft=n_fft)
-    nyquist = 0.5 / spectrum.sample_time_s
-    hi = min(hi, nyquist)
     if np.max(np.abs(np.asarray(signal, dtype=float) - np.mean(signal))) == 0:
         raise DataError(f"{name} is constant: no resonance to find (did the arm move during "
                         "the sweep?)")

@@ -113,7 +113,7 @@ def _foreign_message(given: Path, entries: list[str], marker_name: str) -> str:
                 f"{marker_name} marker that marks the folders flexlab may write into; move it "
                 f"away or choose another --out {_NOTHING}")
     shown = ", ".join(entries[:5]) + (f" and {len(entries) - 5} more" if len(entries) > 5 else "")
-    return (f"output folder {given} is not empty and holds no earlier flexlab result (no "
+    return (f"output folder {given} is not empty and holds no earlier flexlab results (no "
             f"{marker_name} marker; it has {shown}); choose another --out {_NOTHING}")
 
 
