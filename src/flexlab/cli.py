@@ -204,7 +204,7 @@ def cmd_identify_free(args) -> int:
                                       signal=signal, emit=_emit)
         args.file = args.file[0]
     time, angle, what = read_signal(args.file, signal=signal, mat_units=args.mat_units,
-                                    units=args.units)
+                                    units=args.units, var=args.var)
     result = identify_free_oscillation(time, angle, inertia=inertia, n_peaks=args.n_peaks,
                                        name=signal, kind=kind)
     d = result.to_dict(kind=kind)
@@ -283,7 +283,7 @@ def cmd_identify_sweep(args) -> int:
     else:
         inertia, source = args.inertia, "given with --inertia"
     time, angle, what = read_signal(args.file, signal=args.signal, mat_units=args.mat_units,
-                                    units=args.units)
+                                    units=args.units, var=args.var)
     result = identify_sweep(time, angle, inertia=inertia, band_Hz=(args.min_hz, args.max_hz),
                             name=args.signal)
     d = result.to_dict()
@@ -311,6 +311,9 @@ def cmd_tune(args) -> int:
         raise DesignError(f"lab {args.lab} has no tuning problem yet (it defines no "
                           "tuning_problem(params)); design with 'flexlab design lqr' or, for "
                           "the rotary flexible joint, 'flexlab design place'")
+    from flexlab.preflight import check_seed
+
+    check_seed(args.seed)
     problem = lab.tuning_problem(params)
     if args.sweep is not None:
         base = tuple(_parse_numbers(args.q, "--q")) if args.q else None
@@ -335,13 +338,16 @@ def cmd_tune(args) -> int:
 def cmd_run(args) -> int:
     from flexlab.labs import get_lab
     from flexlab.params import parse_assignments
-    from flexlab.report.outputs import check_output_folder, write_lab_outputs
+    from flexlab.preflight import check_seed
+    from flexlab.report.outputs import OutputFolder
 
     info = get_lab(args.lab)
     lab = info.load()
     overrides = parse_assignments(args.set)
     lab.nominal_parameters().replace(**overrides)  # validate before any experiment
-    check_output_folder(args.out)
+    check_seed(args.seed)
+    folder = OutputFolder(args.out, lab=args.lab)
+    folder.check()  # refusals and free space, before any experiment
     config_kwargs: dict[str, Any] = {"seed": args.seed, "overrides": overrides}
     if args.q is not None:
         config_kwargs["q"] = tuple(_parse_numbers(args.q, "--q"))
@@ -364,8 +370,9 @@ def cmd_run(args) -> int:
         if not quiet:
             print(f"  - {msg}", file=sys.stderr)
 
-    result = lab.run_lab(config=config, rig_factory=rig_factory, progress=progress)
-    paths = write_lab_outputs(result, args.out, lab_title=info.title)
+    with folder:  # locked for this run; a failure is recorded there, the data kept
+        result = lab.run_lab(config=config, rig_factory=rig_factory, progress=progress)
+        paths = folder.write_lab_result(result, lab_title=info.title)
     r = result.results
     lines = [f"{info.title} lab on the {r['rig'].get('kind', '?')} rig (seed {args.seed})",
              *lab.summary_lines(r), f"wrote {paths['report']}"]
@@ -440,6 +447,8 @@ def build_parser() -> argparse.ArgumentParser:
     ip.add_argument("--mat-units", choices=("deg", "rad"), default="deg",
                     help="angle unit in a MAT file (default deg, as QUARC scopes record)")
     ip.add_argument("--n-peaks", type=int, help="use only the first N usable peaks")
+    ip.add_argument("--var", metavar="NAME[:ROW]", help="MAT variable to read (e.g. ans, as "
+                    "QUARC's To File block names it) and its row (ans:3 = ans(3,:))")
     common(ip, lab_required=False)
     ip.set_defaults(func=cmd_identify_free)
     ip = isub.add_parser("two-peaks", help="stiffness and damping from the first two positive "
@@ -464,6 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "carries none")
     ip.add_argument("--mat-units", choices=("deg", "rad"), default="deg",
                     help="angle unit in a MAT file (default deg, as QUARC scopes record)")
+    ip.add_argument("--var", metavar="NAME[:ROW]", help="MAT variable to read (e.g. ans, as "
+                    "QUARC's To File block names it) and its row (ans:3 = ans(3,:))")
     ip.add_argument("--min-hz", type=float, default=0.5, help="lowest frequency searched "
                     "(default 0.5 Hz)")
     ip.add_argument("--max-hz", type=float, default=7.5, help="highest frequency searched "
@@ -512,6 +523,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexlab`` command; returns the exit status."""
+    from flexlab.console import run_guarded
+
+    return run_guarded(_main, argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

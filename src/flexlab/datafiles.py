@@ -453,8 +453,9 @@ def read_signals(paths: Sequence[str | os.PathLike], **options) -> list[tuple]:
         p = _existing(path)
         for q, name in seen:
             if os.path.samefile(p, q):
-                raise DataError(f"{p.name} is given twice (as {name!r} and {str(path)!r}); "
-                                "each record counts once: give every file once")
+                both = "" if name == str(path) else f" (as {name!r} and {str(path)!r})"
+                raise DataError(f"{p.name} is given twice{both}; each record counts once: "
+                                "give every file once")
         seen.append((p, str(path)))
     out = []
     for path in paths:

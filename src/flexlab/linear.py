@@ -69,6 +69,9 @@ class LinearModel:
             if len(names) != size:
                 raise ValueError(f"{label} has {len(names)} names for {size} signals")
         for key, val in (("A", A), ("B", B), ("C", C), ("D", D)):
+            if not np.all(np.isfinite(val)):
+                raise DesignError(f"the model's {key} matrix has NaN or infinite entries; check "
+                                  "the parameters it was built from")
             object.__setattr__(self, key, val)
         object.__setattr__(self, "states", tuple(self.states))
         object.__setattr__(self, "inputs", tuple(self.inputs))

@@ -34,12 +34,13 @@ method.  The lab uses it as a check on the python-control numbers.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from flexlab.errors import SpecificationError
+from flexlab.errors import FlexlabWarning, SpecificationError
 from flexlab.linear import LinearModel
 
 __all__ = ["FrequencyAnalysis", "LoopMargins", "analyze_state_feedback", "bandwidth",
@@ -48,6 +49,8 @@ __all__ = ["FrequencyAnalysis", "LoopMargins", "analyze_state_feedback", "bandwi
 
 #: A phase crossover with ``|L|`` below this fraction of the largest ``|L|`` is a zero.
 _ZERO_FRACTION = 1e-9
+#: Largest gain entry analysed (V/rad, V s/rad); keeps the loop's matrices far from overflow.
+MAX_ABS_GAIN = 1e6
 
 
 def _gain(model: LinearModel, gain: Sequence[float]) -> np.ndarray:
@@ -60,6 +63,10 @@ def _gain(model: LinearModel, gain: Sequence[float]) -> np.ndarray:
                                  f"{', '.join(model.states)}); got {k.size}")
     if not np.all(np.isfinite(k)):
         raise SpecificationError(f"the gain must be finite; got {k.tolist()}")
+    if np.max(np.abs(k)) > MAX_ABS_GAIN:
+        raise SpecificationError(f"the gain has an entry of {np.max(np.abs(k)):.3g}, beyond "
+                                 f"{MAX_ABS_GAIN:g} (V per rad or per rad/s): with a +-10 V "
+                                 "amplifier no such gain is a lab design; check the gain")
     if not np.any(k):
         raise SpecificationError("the gain is all zeros: there is no loop to analyse")
     return k
@@ -312,8 +319,22 @@ class FrequencyAnalysis:
         """All closed-loop poles in the open left half plane."""
         return bool(np.all(self.closed_loop_poles.real < 0))
 
+    @property
+    def instability_warning(self) -> str:
+        """What an unstable closed loop means for the margins (empty when stable)."""
+        if self.closed_loop_stable:
+            return ""
+        worst = max(self.closed_loop_poles, key=lambda p: p.real)
+        return (f"the closed loop{' (' + self.label + ')' if self.label else ''} is unstable "
+                f"(a pole at {worst.real:.4g}{worst.imag:+.4g}j): the margins describe L(s) and "
+                "do not measure how far the loop is from instability")
+
     def to_dict(self, *, with_bode: bool = False) -> dict:
-        """Plain description; ``with_bode`` adds the Bode data (dB, deg)."""
+        """Plain description; ``with_bode`` adds the Bode data (dB, deg).
+
+        ``stable`` (also ``closed_loop_stable``) is False for an unstable closed loop,
+        and ``warning`` then says what that means for the margins.
+        """
         m = self.margins
         out = {"label": self.label, "K": list(self.gain),
                "bandwidth_rad_s": self.bandwidth_rad_s,
@@ -322,6 +343,7 @@ class FrequencyAnalysis:
                "phase_crossover_rad_s": m.phase_crossover_rad_s,
                "gain_crossover_rad_s": m.gain_crossover_rad_s,
                "closed_loop_stable": self.closed_loop_stable,
+               "stable": self.closed_loop_stable,
                "margins": m.to_dict(),
                "check": {"method": self.check.method,
                          "gain_margin_dB": self.check.gain_margin_dB,
@@ -330,6 +352,8 @@ class FrequencyAnalysis:
                          "phase_crossover_rad_s": self.check.phase_crossover_rad_s},
                "loop": "L(s) = K (sI - A)^-1 B (broken at the plant input)",
                "closed_loop": "theta_d -> theta, u = K (x_d - x)"}
+        if not self.closed_loop_stable:
+            out["warning"] = self.instability_warning
         if with_bode:
             out["bode"] = {"omega_rad_s": self.omega.tolist(),
                            "loop_magnitude_dB": (20 * np.log10(np.abs(self.loop))).tolist(),
@@ -355,6 +379,11 @@ def analyze_state_feedback(model: LinearModel, gain: Sequence[float], *, label: 
         Name of the case (e.g. "full-state").
     omega : array_like, optional
         Frequencies of the Bode data (default 400 points from 0.1 to 1000 rad/s).
+
+    Warns
+    -----
+    FlexlabWarning
+        The closed loop is unstable (the result says so in ``stable``).
     """
     k = _gain(model, gain)
     w = np.logspace(-1, 3, 400) if omega is None else np.asarray(omega, dtype=float)
@@ -363,6 +392,9 @@ def analyze_state_feedback(model: LinearModel, gain: Sequence[float], *, label: 
         bw = bandwidth(model, k)
     except SpecificationError:
         bw = math.nan
-    return FrequencyAnalysis(label, tuple(float(v) for v in k), bw, loop_margins(model, k),
-                             sweep_margins(model, k), poles, w, loop_response(model, k, w),
-                             closed_loop_response(model, k, w))
+    result = FrequencyAnalysis(label, tuple(float(v) for v in k), bw, loop_margins(model, k),
+                               sweep_margins(model, k), poles, w, loop_response(model, k, w),
+                               closed_loop_response(model, k, w))
+    if not result.closed_loop_stable:
+        warnings.warn(result.instability_warning, FlexlabWarning, stacklevel=2)
+    return result

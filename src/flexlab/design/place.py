@@ -28,6 +28,8 @@ from flexlab.linear import LinearModel, poles_to_pairs
 
 #: Relative agreement required between the companion-form gain and scipy's.
 VERIFY_RTOL = 1e-6
+#: Largest pole magnitude accepted (rad/s): far beyond any 1 kHz loop, far from overflow.
+MAX_POLE_RAD_S = 1e6
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +141,15 @@ def _check_poles(poles: Sequence[complex], n: int, n_inputs: int) -> np.ndarray:
                           f"{', '.join(_show(v) for v in p)}")
     if not np.all(np.isfinite(p)):
         raise DesignError("the poles must be finite numbers")
+    for v in p:
+        if v.real >= 0:
+            what = "on the imaginary axis" if v.real == 0 else "in the right half-plane"
+            raise DesignError(f"pole {_show(v)} is {what}: the closed loop would not be stable; "
+                              "give every pole a negative real part (e.g. -30)")
+        if abs(v) > MAX_POLE_RAD_S:
+            raise DesignError(f"pole {_show(v)} is beyond {MAX_POLE_RAD_S:g} rad/s from the "
+                              "origin: no sampled lab controller reaches it and its gain would "
+                              "be numerically meaningless; choose slower poles")
     scale = max(1.0, float(np.abs(p).max()))
     for v in p:
         if abs(v.imag) > 1e-12 * scale:
@@ -177,7 +188,8 @@ def place(model: LinearModel, *, poles: Sequence[complex]) -> PolePlacement:
     ------
     DesignError
         For a multi-input or discrete model, an uncontrollable ``(A, B)``, the wrong
-        number of poles, a complex pole without its conjugate, a repeated pole, or a
+        number of poles, a pole with a real part >= 0 (the loop would not be stable) or
+        beyond ``MAX_POLE_RAD_S``, a complex pole without its conjugate, a repeated pole, or a
         gain that disagrees with the independent routine.
 
     Examples

@@ -50,6 +50,8 @@ def append_tuning_log(path: str | os.PathLike, row: Mapping[str, str]) -> Path:
     DataError
         If the existing file's header differs from the row's columns (another lab's log,
         or not a tuning log), or the file cannot be written.
+    OutputError
+        If the log's folder does not exist or is read-only (it is never created).
     """
     path = Path(path)
     columns = list(row)
@@ -57,10 +59,12 @@ def append_tuning_log(path: str | os.PathLike, row: Mapping[str, str]) -> Path:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow([row[c] for c in columns])
     line = buf.getvalue()
+    from flexlab.preflight import check_new_file
+
+    check_new_file(path, option="--log")  # the folder must exist: a typo grows no tree
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         try:  # a new log: header and first row in one write
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o666)
             text = header + line
         except FileExistsError:
             with open(path, encoding="utf-8") as f:
@@ -83,6 +87,9 @@ def append_tuning_log(path: str | os.PathLike, row: Mapping[str, str]) -> Path:
 def log_design(path: str | os.PathLike, *, lab_id: str, lab_module: Any, params, q, r,
                gain) -> dict[str, str]:
     """Simulate (if the lab can) and append a row for one tried design; returns the row."""
+    from flexlab.preflight import check_new_file
+
+    check_new_file(path, option="--log")  # before the simulation
     hook = getattr(lab_module, "simulate_design", None)
     metrics = hook(params, gain) if callable(hook) else {}
     row = tuning_row(lab=lab_id, q=q, r=r, gain=gain, metrics=metrics)

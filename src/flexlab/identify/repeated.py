@@ -120,8 +120,9 @@ def average_free_oscillations(results: Sequence[FreeOscillationResult], *,
     for i, a in enumerate(results):
         for j in range(i):
             b = results[j]
-            if a.method != "two-peaks" and a.peak_times_s.size and np.array_equal(a.peak_times_s, b.peak_times_s) and \
-                    np.array_equal(a.peak_values, b.peak_values):
+            same = np.array_equal(a.peak_times_s, b.peak_times_s) and \
+                np.array_equal(a.peak_values, b.peak_values)
+            if a.method != "two-peaks" and a.peak_times_s.size and same:
                 raise DataError(f"records {labels[j]!r} and {labels[i]!r} have the same peaks: "
                                 "one measurement given twice would count twice in the "
                                 "average; give each record once")

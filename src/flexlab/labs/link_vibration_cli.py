@@ -14,14 +14,14 @@ from flexlab.errors import FlexlabError, SpecificationError
 def identify_free_many(args, *, inertia: float, kind: str, source: str, signal: str,
                        emit) -> int:
     """Identify each record of ``args.file`` and the average of their delta and T_osc."""
-    from flexlab.datafiles import read_signal
+    from flexlab.datafiles import read_signals
     from flexlab.identify.free_oscillation import identify_free_oscillation
     from flexlab.identify.repeated import average_free_oscillations
 
     results, reads = [], []
-    for path in args.file:
-        time, angle, what = read_signal(path, signal=signal, mat_units=args.mat_units,
-                                        units=args.units)
+    records = read_signals(args.file, signal=signal, mat_units=args.mat_units,
+                           units=args.units, var=getattr(args, "var", None))
+    for path, (time, angle, what) in zip(args.file, records, strict=True):
         try:
             results.append(identify_free_oscillation(time, angle, inertia=inertia,
                                                      n_peaks=args.n_peaks, name=signal,
@@ -73,6 +73,10 @@ def cmd_beam(args) -> int:
         raise SpecificationError(f"--set for the beam accepts {', '.join(sorted(beam_names))}; "
                                  f"got {', '.join(other)}")
     values = FLEXGAGE_BEAM.replace(**beam_set).as_dict() if beam_set else None
+    if args.plot:
+        from flexlab.preflight import check_new_file
+
+        check_new_file(args.plot, option="--plot")
     th = beam_theory(values, n_modes=args.modes)
     payload = {"lab": args.lab, **th}
     lines = [f"Euler-Bernoulli clamped-free modes of the link: EI = "
