@@ -114,15 +114,21 @@ def test_identify_command_on_the_saved_free_oscillation(lab_run, capsys):
         r["identification"]["stiffness_Nm_per_rad"], rel=2e-3)
 
 
-def test_rerun_replaces_an_earlier_result_whole(lab_run, capsys):
-    out, _ = lab_run
+def test_rerun_keeps_the_earlier_result(lab_run, capsys):
+    out, first = lab_run
     before = {p.name for p in out.parent.iterdir()}
     code = main(["run", "rotary-flexible-link", "--out", str(out), "--seed", "1", "--json"])
     assert code == 0
-    printed = json.loads(capsys.readouterr().out)  # one JSON object, nothing else
+    captured = capsys.readouterr()
+    printed = json.loads(captured.out)  # one JSON object, nothing else
     assert printed["rig"]["seed"] == 1
     assert json.loads((out / "results.json").read_text())["rig"]["seed"] == 1
     assert {p.name for p in out.parent.iterdir()} == before  # no temporary folders left
+    kept = list((out / "earlier-runs").iterdir())
+    assert len(kept) == 1 and "kept the earlier result (" in captured.err
+    assert json.loads((kept[0] / "results.json").read_text()) == first
+    assert {p.name for p in (kept[0] / "data").iterdir()} == \
+        {p.name for p in (out / "data").iterdir()}
 
 
 def test_interrupted_run_writes_nothing(tmp_path, monkeypatch, capsys):
@@ -138,20 +144,30 @@ def test_interrupted_run_writes_nothing(tmp_path, monkeypatch, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_failure_while_writing_leaves_no_partial_folder(tmp_path, monkeypatch):
+def test_report_failure_keeps_the_data_and_names_it(tmp_path, monkeypatch):
     import flexlab.report.lab_report as lab_report
 
     def broken(*args, **kwargs):
-        raise RuntimeError("disk full")
+        raise RuntimeError("figure backend exploded")
 
     monkeypatch.setattr(lab_report, "build_report", broken)
+    from flexlab.errors import OutputError
     from flexlab.labs.rotary_flexible_link import LabConfig, run_lab
     from flexlab.report.outputs import write_lab_outputs
 
     result = run_lab(config=LabConfig(seed=2))
-    with pytest.raises(RuntimeError, match="disk full"):
-        write_lab_outputs(result, tmp_path / "out", lab_title="x")
-    assert list(tmp_path.iterdir()) == []
+    out = tmp_path / "out"
+    with pytest.raises(OutputError, match="the report could not be built \\(RuntimeError: "
+                       "figure backend exploded\\); the data and results.json are in"):
+        write_lab_outputs(result, out, lab_title="x")
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["output_failures"] == [{"what": "report",
+                                         "error": "RuntimeError: figure backend exploded"}]
+    assert saved["identification"] == result.results["identification"]
+    assert {p.stem for p in (out / "data").iterdir()} == set(result.runs)
+    assert not (out / "report.html").exists()
+    marker = json.loads((out / ".flexlab-output").read_text())
+    assert marker["state"] == "failed" and marker["failures"][0]["what"] == "report"
 
 
 def test_vibration_analysis_is_in_the_results_and_the_report(lab_run):

@@ -289,7 +289,7 @@ class OutputFolder:
         text = ("interrupted (Ctrl-C)" if interrupted else
                 reason if isinstance(reason, str) else f"{type(reason).__name__}: {reason}")
         if self._began:
-            if not any(f["error"] == text for f in self._manifest.failures):
+            if not getattr(reason, "recorded", False):
                 self._manifest.failures.append({"what": "run", "error": text})
             self._manifest.state = "interrupted" if interrupted else "failed"
             self._manifest.finished_utc = _now()
@@ -366,9 +366,11 @@ class OutputFolder:
             self._register_new(figures, before)
             error = f"{type(exc).__name__}: {exc}"
             self._record_failure("report", error)
-            raise OutputError(
+            failure = OutputError(
                 f"the report could not be built ({error}); the data and results.json are in "
-                f"{self.given} (results.json names what failed)") from exc
+                f"{self.given} (results.json names what failed)")
+            failure.recorded = True
+            raise failure from exc
         self._register_new(figures, before)
         self._write("report.html", lambda: atomic_write(self.path / "report.html",
                                                         lambda f: f.write(html)))
@@ -471,10 +473,11 @@ class OutputFolder:
         except OutputError as exc:
             self._record_failure(rel, str(exc))
             kept = len(self._manifest.files)
-            raise OutputError(f"could not write {rel} into {self.given}: "
-                              f"{describe_os_error(exc) if exc.errno else exc}; the {kept} "
-                              "files written before are kept (results.json names what "
-                              "failed)", errno=exc.errno) from None
+            failure = OutputError(f"could not write {rel} into {self.given}: "
+                                  f"{_reason(exc)}; the {kept} files written before are kept "
+                                  "(results.json names what failed)", errno=exc.errno)
+            failure.recorded = True
+            raise failure from None
         if rel not in self._manifest.files:
             self._manifest.files.append(rel)
 
@@ -530,6 +533,12 @@ class OutputFolder:
                 self.path.rmdir()  # only if still empty
             except OSError:
                 pass
+
+
+def _reason(exc: OutputError) -> str:
+    """The operating system's reason of a failed write (without the path, given apart)."""
+    text = str(exc)
+    return text.rsplit(": ", 1)[-1] if text.startswith("cannot write ") else text
 
 
 def _inside(root: Path, rel: str) -> bool:
