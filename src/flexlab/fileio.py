@@ -166,6 +166,28 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[Any]], Any], *,
     return path
 
 
+def hold_space(path: str | os.PathLike, n_bytes: int) -> Path:
+    """Write ``n_bytes`` zeros to ``path`` (synced), to be deleted when the space is needed.
+
+    Raises
+    ------
+    OSError
+        The space is not there (the partial file is removed).
+    """
+    path = Path(path)
+    try:
+        with open(path, "wb") as f:
+            block = bytes(65536)
+            for start in range(0, n_bytes, len(block)):
+                f.write(block[: min(len(block), n_bytes - start)])
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError:
+        path.unlink(missing_ok=True)
+        raise
+    return path
+
+
 class FolderLock:
     """An exclusive, non-blocking lock on a folder, held through a lock file inside it.
 

@@ -1,7 +1,9 @@
-"""Checks of an output folder before a run writes into it (used by :mod:`.outputs`).
+"""Checks and housekeeping of an output folder (used by :mod:`.outputs`).
 
-Each refusal is an :class:`~flexlab.errors.OutputError` with one line that names the
-folder, the reason and what to do; nothing is changed on disk by these checks.
+Each refusal of :func:`check_target` is an :class:`~flexlab.errors.OutputError` with
+one line that names the folder, the reason and what to do; the checks change nothing
+on disk.  :func:`keep_earlier_result` moves an earlier result (only the files its
+marker lists, and partial files of an interrupted write) into a folder of its own.
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from flexlab.errors import OutputError
-from flexlab.fileio import FolderLock, writable_folder
+from flexlab.fileio import TEMP_FILE_PATTERN, FolderLock, writable_folder
 
-__all__ = ["check_target", "free_bytes", "read_marker", "stale_temporary_folders"]
+__all__ = ["check_target", "earlier_destination", "free_bytes", "keep_earlier_result",
+           "read_marker", "stale_temporary_folders"]
 
 #: Files a desktop puts into folders by itself; they do not make a folder "the user's".
 _IGNORED = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
@@ -26,8 +29,8 @@ _NOTHING = "(nothing was written)"
 
 
 def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
-                 earlier_name: str, locked_by_us: bool = False
-                 ) -> tuple[str, dict[str, Any] | None]:
+                 earlier_name: str, reserve_name: str = ".flexlab-reserve",
+                 locked_by_us: bool = False) -> tuple[str, dict[str, Any] | None]:
     """Refuse a folder flexlab may not write; else its state and the earlier marker.
 
     ``locked_by_us`` skips the test for another run's lock (the caller holds it).
@@ -81,7 +84,8 @@ def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
     problem = writable_folder(real)
     if problem:
         raise OutputError(f"output folder {given} {problem}; choose another --out {_NOTHING}")
-    entries = sorted(n for n in os.listdir(real) if n not in _IGNORED and n != lock_name)
+    ours = {lock_name, reserve_name}  # left by a killed run: not the user's
+    entries = sorted(n for n in os.listdir(real) if n not in _IGNORED and n not in ours)
     if not entries:
         return "empty", None
     marker_path = real / marker_name
@@ -93,8 +97,8 @@ def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
                           f"({marker_name}); move the folder away or choose another --out "
                           f"{_NOTHING}")
     earlier = real / earlier_name
-    ours = any(str(e).split("/")[0] == earlier_name for e in marker.get("earlier_runs", []))
-    if earlier.exists() and not ours:
+    made = any(str(e).split("/")[0] == earlier_name for e in marker.get("earlier_runs", []))
+    if earlier.exists() and not made:
         raise OutputError(f"output folder {given} has a {earlier_name} entry that flexlab did "
                           f"not make; rename it or choose another --out {_NOTHING}")
     holder = None if locked_by_us else FolderLock(real, lock_name).holder()
@@ -157,6 +161,53 @@ def stale_temporary_folders(path: Path) -> list[str]:
                          "earlier run left; it may hold that run's data: look inside, then "
                          "move or delete it")
     return notes
+
+
+def earlier_destination(earlier: Path, marker: dict[str, Any], *, interrupted: bool) -> Path:
+    """``earlier/<start time of the earlier run, UTC>[-interrupted]`` (a new name)."""
+    stamp = str(marker.get("started_utc") or "unknown-time").replace(":", "-")
+    stamp = re.sub(r"[^0-9A-Za-z_.-]", "-", stamp.replace("+00-00", "Z"))
+    stamp += "-interrupted" if interrupted else ""
+    dest, n = earlier / stamp, 2
+    while dest.exists():
+        dest, n = earlier / f"{stamp}-{n}", n + 1
+    return dest
+
+
+def keep_earlier_result(root: Path, marker: dict[str, Any], keep: Path, *, marker_name: str,
+                        earlier_name: str) -> list[str]:
+    """Move the files an earlier result's marker lists (and its partial files) to ``keep``.
+
+    Files the marker does not list stay where they are; folders left empty by the move
+    are removed.  Returns the moved paths (relative to ``root``).
+
+    Raises
+    ------
+    OSError
+        A file could not be moved (those moved before stay in ``keep``).
+    """
+    listed = [str(f) for f in marker.get("files", []) if _relative_inside(f, earlier_name)]
+    folders = {Path(f).parent for f in listed} | {Path(".")}
+    partial = [(Path(d) / n).as_posix() for d in sorted(folders) if (root / d).is_dir()
+               for n in os.listdir(root / d) if TEMP_FILE_PATTERN.match(n)]
+    moved = []
+    for rel in [*listed, *partial, marker_name]:
+        src = root / rel
+        if not src.is_file():
+            continue
+        dst = keep / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(src, dst)
+        moved.append(rel)
+    for d in sorted(folders, key=lambda p: len(p.parts), reverse=True):
+        if d != Path(".") and (root / d).is_dir() and not any((root / d).iterdir()):
+            (root / d).rmdir()
+    return moved
+
+
+def _relative_inside(rel: str, earlier_name: str) -> bool:
+    p = Path(rel)
+    return not p.is_absolute() and ".." not in p.parts and p.parts[:1] != (earlier_name,)
 
 
 def _nearest_existing(path: Path) -> Path:

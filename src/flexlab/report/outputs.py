@@ -59,20 +59,32 @@ from typing import Any
 
 from flexlab import __version__
 from flexlab.errors import OutputError
-from flexlab.fileio import TEMP_FILE_PATTERN, FolderLock, atomic_write, describe_os_error
+from flexlab.fileio import (
+    TEMP_FILE_PATTERN,
+    FolderLock,
+    atomic_write,
+    describe_os_error,
+    hold_space,
+)
 from flexlab.report.folder_checks import (
     check_target,
+    earlier_destination,
     free_bytes,
+    keep_earlier_result,
     read_marker,
     stale_temporary_folders,
 )
 
-__all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "OutputFolder",
+__all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "RESERVE", "OutputFolder",
            "OutputPlan", "check_output_folder", "write_lab_outputs"]
 
 MARKER = ".flexlab-output"
 LOCK = ".flexlab-lock"
+RESERVE = ".flexlab-reserve"
 EARLIER = "earlier-runs"
+#: Space held from the start of a run and given back when a write fails, so that the
+#: record of the failure (marker, results.json) still fits on a disk that filled up.
+RESERVE_BYTES = 1_000_000
 #: A lab run writes 8 to 20 MB (data as CSV and MAT, figures, report); twice the largest.
 DEFAULT_REQUIRED_BYTES = 40_000_000
 _STAGE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
@@ -200,7 +212,8 @@ class OutputFolder:
         """
         state, marker = check_target(
             self.path, given=self.given, marker_name=MARKER, lock_name=LOCK,
-            earlier_name=EARLIER, locked_by_us=self._lock is not None and self._lock.held)
+            earlier_name=EARLIER, reserve_name=RESERVE,
+            locked_by_us=self._lock is not None and self._lock.held)
         free = free_bytes(self.path)
         if free < self.required_bytes:
             raise OutputError(
@@ -209,7 +222,8 @@ class OutputFolder:
                 "some space or choose another --out (nothing was written)")
         keep = None
         if marker is not None:
-            keep = self._earlier_destination(marker, interrupted=state == "interrupted result")
+            keep = earlier_destination(self.path / EARLIER, marker,
+                                       interrupted=state == "interrupted result")
         self.plan = OutputPlan(self.path, state, None if marker is None else marker.get("lab"),
                                keep, tuple(stale_temporary_folders(self.path)), free,
                                self.required_bytes)
@@ -249,6 +263,7 @@ class OutputFolder:
                               f"{describe_os_error(exc)}", errno=exc.errno) from None
         try:
             self.check()  # under the lock: the folder may have changed since
+            self._hold_reserve()
         except BaseException:
             self._release(remove_created=True)
             raise
@@ -403,16 +418,6 @@ class OutputFolder:
         return tuple(self._manifest.stages)
 
     # --- internals ----------------------------------------------------------------
-    def _earlier_destination(self, marker: Mapping[str, Any], *, interrupted: bool) -> Path:
-        stamp = str(marker.get("started_utc") or _now()).replace(":", "-").replace("+00-00", "Z")
-        stamp = re.sub(r"[^0-9A-Za-z_.-]", "-", stamp) + ("-interrupted" if interrupted else "")
-        dest = self.path / EARLIER / stamp
-        n = 2
-        while dest.exists():
-            dest = self.path / EARLIER / f"{stamp}-{n}"
-            n += 1
-        return dest
-
     def _begin(self) -> None:
         """Before the first write: keep the earlier result, then write the new marker."""
         if self._began:
@@ -421,9 +426,15 @@ class OutputFolder:
             raise RuntimeError("open the OutputFolder (with folder: ...) before writing")
         marker = read_marker(self.path / MARKER)
         if marker is not None:
-            keep = self._earlier_destination(
-                marker, interrupted=marker.get("state") == "running")
-            moved = self._keep_earlier(marker, keep)
+            keep = earlier_destination(self.path / EARLIER, marker,
+                                       interrupted=marker.get("state") == "running")
+            try:
+                moved = keep_earlier_result(self.path, marker, keep, marker_name=MARKER,
+                                            earlier_name=EARLIER)
+            except OSError as exc:
+                raise OutputError(f"cannot keep the earlier result of {self.given} in {keep}: "
+                                  f"{describe_os_error(exc)}; nothing new was written",
+                                  errno=exc.errno) from None
             self._manifest.earlier_runs = [*marker.get("earlier_runs", []),
                                            keep.relative_to(self.path).as_posix()]
             partial = sum(1 for m in moved if TEMP_FILE_PATTERN.match(Path(m).name))
@@ -435,30 +446,19 @@ class OutputFolder:
         self._began = True
         self._write_marker()
 
-    def _keep_earlier(self, marker: Mapping[str, Any], keep: Path) -> list[str]:
-        listed = [str(f) for f in marker.get("files", []) if _inside(self.path, f)]
-        folders = {Path(f).parent for f in listed} | {Path(".")}
-        partial = [(Path(d) / n).as_posix() for d in sorted(folders)
-                   if (self.path / d).is_dir()
-                   for n in os.listdir(self.path / d) if TEMP_FILE_PATTERN.match(n)]
-        moved = []
-        for rel in [*listed, *partial, MARKER]:
-            src = self.path / rel
-            if not src.is_file():
-                continue
-            dst = keep / rel
-            try:
-                dst.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(src, dst)
-            except OSError as exc:
-                raise OutputError(f"cannot keep the earlier result of {self.given} in "
-                                  f"{keep}: {describe_os_error(exc)}; nothing new was "
-                                  "written", errno=exc.errno) from None
-            moved.append(rel)
-        for d in sorted(folders, key=lambda p: len(p.parts), reverse=True):
-            if d != Path(".") and (self.path / d).is_dir() and not any((self.path / d).iterdir()):
-                (self.path / d).rmdir()
-        return moved
+    def _hold_reserve(self) -> None:
+        try:
+            hold_space(self.path / RESERVE, RESERVE_BYTES)
+        except OSError as exc:
+            raise OutputError(f"cannot write into the output folder {self.given}: "
+                              f"{describe_os_error(exc)} (nothing was written)",
+                              errno=exc.errno) from None
+
+    def _give_back_reserve(self) -> None:
+        try:
+            (self.path / RESERVE).unlink(missing_ok=True)
+        except OSError:
+            pass
 
     def _mkdir(self, folder: Path) -> None:
         try:
@@ -471,6 +471,7 @@ class OutputFolder:
         try:
             do()
         except OutputError as exc:
+            self._give_back_reserve()  # room for the record of the failure
             self._record_failure(rel, str(exc))
             kept = len(self._manifest.files)
             failure = OutputError(f"could not write {rel} into {self.given}: "
@@ -526,6 +527,8 @@ class OutputFolder:
 
     def _release(self, *, remove_created: bool) -> None:
         self._done = True
+        if self._lock is not None and self._lock.held:
+            self._give_back_reserve()
         if self._lock is not None:
             self._lock.release()
         if remove_created and self._created:
@@ -539,11 +542,6 @@ def _reason(exc: OutputError) -> str:
     """The operating system's reason of a failed write (without the path, given apart)."""
     text = str(exc)
     return text.rsplit(": ", 1)[-1] if text.startswith("cannot write ") else text
-
-
-def _inside(root: Path, rel: str) -> bool:
-    p = Path(rel)
-    return not p.is_absolute() and ".." not in p.parts and p.parts[:1] != (EARLIER,)
 
 
 def _now() -> str:
