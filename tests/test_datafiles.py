@@ -178,3 +178,77 @@ def test_read_run_refuses_unitless_angle(tmp_path):
     back = read_run(p)
     np.testing.assert_allclose(back["theta"], np.radians(ALPHA), atol=1e-15)
     np.testing.assert_allclose(back["foo"], ALPHA)  # unknown signal: kept as written
+
+
+# --- ambiguous columns, the same record twice, broken NPZ files ------------------------
+def test_two_columns_for_one_signal_are_ambiguous(tmp_path):
+    p = write_csv(tmp_path / "both.csv", "time_s,alpha_deg,alpha_rad", [T, np.degrees(ALPHA),
+                                                                        ALPHA])
+    with pytest.raises(DataError) as exc:
+        read_signal(p)
+    assert str(exc.value) == ("both.csv has 2 columns for 'alpha' ('alpha_deg', 'alpha_rad'): "
+                              "ambiguous; choose one with --units deg or --units rad (units= in "
+                              "Python)")
+    for choice in ({"units": "rad"}, {"units": "deg"}, {"signal": "alpha_rad"},
+                   {"signal": "alpha_deg"}):
+        np.testing.assert_allclose(read_signal(p, **choice)[1], ALPHA, rtol=1e-9, atol=1e-12)
+    with pytest.raises(DataError, match="names the unit deg, but the unit rad was given too"):
+        read_signal(p, signal="alpha_deg", units="rad")
+
+
+def test_a_column_named_twice_is_refused(tmp_path):
+    p = write_csv(tmp_path / "twice.csv", "time_s,alpha_rad,alpha_rad", [T, ALPHA, ALPHA])
+    for reader in (read_signal, read_run):
+        with pytest.raises(DataError, match="twice.csv: column 'alpha_rad' appears twice in the "
+                           "header"):
+            reader(p)
+
+
+def test_the_same_record_twice_is_refused(tmp_path):
+    from flexlab.datafiles import read_signals
+
+    a = write_csv(tmp_path / "a.csv", "time_s,alpha_rad", [T, ALPHA])
+    (tmp_path / "sub").mkdir()
+    link = tmp_path / "sub" / "link.csv"
+    link.symlink_to(a)
+    with pytest.raises(DataError, match=r"^a.csv is given twice; each record counts once"):
+        read_signals([a, a])
+    with pytest.raises(DataError, match=r"link.csv is given twice \(as '.*a.csv' and "
+                       r"'.*link.csv'\)"):
+        read_signals([a, link])
+    copy = write_csv(tmp_path / "copy.csv", "time_s,alpha_rad", [T, ALPHA])
+    with pytest.raises(DataError, match="copy.csv holds the same samples as .*a.csv; a copy "
+                       "would count one record twice"):
+        read_signals([a, copy])
+    other = write_csv(tmp_path / "b.csv", "time_s,alpha_rad", [T, 0.5 * ALPHA])
+    assert len(read_signals([a, other])) == 2
+
+
+@pytest.mark.parametrize("arrays, fragment", [
+    (None, "is not an NPZ file (not a zip archive of numpy arrays)"),
+    ({"alpha": ALPHA}, "has no 'time' array; arrays found: alpha"),
+    ({"time": T, "alpha": ALPHA[:10]}, "alpha has 10 samples, time has 5000"),
+    ({"time": T, "alpha": ALPHA, "meta": np.array("{not json")}, "its 'meta' array is not JSON"),
+    ({"time": T, "alpha": ALPHA, "meta": np.array("[1, 2]")}, "'meta' array is not a JSON object"),
+    ({"time": np.zeros((3, 3)), "alpha": ALPHA}, "time has shape (3, 3); expected one value per "
+     "sample"),
+    ({"time": T, "alpha": ALPHA.astype(complex)}, "alpha holds complex numbers"),
+    ({"time": T, "alpha": np.array(["a"] * T.size)}, "alpha is not numeric"),
+    ({"time": T, "alpha": np.array([object()] * T.size)}, "holds Python objects (pickled "
+     "arrays), which flexlab does not load"),
+])
+def test_broken_npz_files(tmp_path, arrays, fragment):
+    p = tmp_path / "bad.npz"
+    if arrays is None:
+        p.write_text("hello")
+    else:
+        np.savez(p, **arrays)
+    with pytest.raises(DataError) as exc:
+        read_signal(p)
+    assert fragment in str(exc.value)
+
+
+def test_a_folder_is_not_a_data_file(tmp_path):
+    (tmp_path / "x.csv").mkdir()
+    with pytest.raises(DataError, match="x.csv is a folder, not a data file"):
+        read_signal(tmp_path / "x.csv")

@@ -72,3 +72,45 @@ def test_parse_assignments():
 
 def test_beam_second_moment_matches_lab_value():
     assert FLEXGAGE_BEAM.I == pytest.approx(9.32e-13, rel=1e-3)
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("Ks", 1e308, "Ks (link stiffness, N*m/rad) must lie between 1e-06 and 10000 N*m/rad for a "
+     "lab-scale rig; got 1e+308"),
+    ("Jeq", 1e-300, "Jeq (equivalent servo inertia at the load gear, no load, kg*m^2) must lie "
+     "between 1e-10 and 10 kg*m^2 for a lab-scale rig; got 1e-300"),
+    ("ml", 1e200, "ml (link mass, kg) must lie between 1e-05 and 1000 kg for a lab-scale rig; "
+     "got 1e+200"),
+    ("Ll", 1e200, "Ll (link length, m) must lie between 1e-05 and 100 m for a lab-scale rig; "
+     "got 1e+200"),
+    ("Beq", 1e9, "Beq (equivalent viscous damping at the load gear, N*m/(rad/s)) must lie "
+     "between 1e-09 and 100 N*m/(rad/s) for a lab-scale rig; got 1e+09"),
+])
+def test_implausible_magnitudes_are_refused_with_the_limits(name, value, message):
+    with pytest.raises(ParameterError) as exc:
+        rotary_flexible_link_nominal().replace(**{name: value})
+    assert str(exc.value) == message
+
+
+def test_plausible_extremes_and_zero_damping_are_accepted():
+    p = rotary_flexible_link_nominal().replace(Ks=0.01, Beq=0.0, Bl=0.0)
+    assert (p.Ks, p.Beq) == (0.01, 0.0)
+
+
+def test_a_derived_value_out_of_range_names_its_inputs():
+    with pytest.raises(ParameterError) as exc:
+        rotary_flexible_link_nominal().replace(ml=500.0, Ll=50.0)
+    assert str(exc.value) == ("Jl (link inertia about the pivot, kg*m^2) must lie between 1e-10 "
+                              "and 10 kg*m^2 for a lab-scale rig; got 416667 (derived from ml, "
+                              "Ll)")
+
+
+def test_every_catalog_value_is_inside_its_range():
+    from flexlab.labs import LABS
+    from flexlab.params.core import plausible_range
+
+    for info in LABS.values():
+        for rec in info.load().nominal_parameters().records.values():
+            limits = plausible_range(rec.unit, rec.kind, rec.bounds)
+            if limits is not None and rec.value != 0:
+                assert limits[0] <= abs(rec.value) <= limits[1], (info.id, rec.name)

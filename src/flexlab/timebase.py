@@ -14,7 +14,7 @@ Examples
 >>> t = np.arange(1000) * 1e-3
 >>> check_even_sampling(t)
 0.001
->>> sampling_step(np.delete(t, range(300, 400))).max_step_s
+>>> round(sampling_step(np.delete(t, range(300, 400))).max_step_s, 6)
 0.101
 """
 
@@ -40,6 +40,9 @@ class SamplingStep:
     ----------
     step_s : float
         Median step.
+    mean_step_s : float
+        ``(t[-1] - t[0]) / (n - 1)``: the step of an evenly sampled record, free of the
+        rounding of single differences.
     min_step_s, max_step_s : float
         Shortest and longest step.
     worst_index : int
@@ -49,6 +52,7 @@ class SamplingStep:
     """
 
     step_s: float
+    mean_step_s: float
     min_step_s: float
     max_step_s: float
     worst_index: int
@@ -70,7 +74,9 @@ def sampling_step(time) -> SamplingStep:
         raise DataError("time is not increasing")
     dev = np.abs(d - step)
     worst = int(np.argmax(dev))
-    return SamplingStep(step, float(d.min()), float(d.max()), worst, float(dev[worst] / step))
+    mean = float((t[-1] - t[0]) / (t.size - 1))
+    return SamplingStep(step, mean, float(d.min()), float(d.max()), worst,
+                        float(dev[worst] / step))
 
 
 def check_even_sampling(time, *, rtol: float = EVEN_SAMPLING_RTOL, name: str = "the record"
@@ -89,7 +95,7 @@ def check_even_sampling(time, *, rtol: float = EVEN_SAMPLING_RTOL, name: str = "
     Returns
     -------
     float
-        The median step (s).
+        The step (s), ``(t[-1] - t[0]) / (n - 1)``.
 
     Raises
     ------
@@ -100,7 +106,7 @@ def check_even_sampling(time, *, rtol: float = EVEN_SAMPLING_RTOL, name: str = "
     t = np.asarray(time, dtype=float).ravel()
     s = sampling_step(t)
     if s.even(rtol):
-        return s.step_s
+        return s.mean_step_s
     i = s.worst_index
     d = float(t[i + 1] - t[i])
     missing = int(round(d / s.step_s)) - 1

@@ -116,3 +116,32 @@ def test_bad_inputs_are_refused(link):
         bandwidth(model, K, drop_dB=3.0)
     with pytest.raises(SpecificationError, match="not stable"):
         bandwidth(model, -K)
+
+
+def test_an_unstable_loop_warns_and_says_so(link):
+    import warnings
+
+    from flexlab.errors import FlexlabWarning
+
+    model, _K = link
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        a = analyze_state_feedback(model, [-10.0, 0, 0, 0], label="full-state")
+    poles = np.linalg.eigvals(model.A - model.B @ np.array([[-10.0, 0, 0, 0]]))
+    assert max(poles.real) > 0  # independently: unstable
+    assert [w.category for w in caught] == [FlexlabWarning]
+    assert str(caught[0].message).startswith("the closed loop (full-state) is unstable (a pole "
+                                             f"at {max(poles.real):.4g}")
+    d = a.to_dict()
+    assert d["stable"] is False and d["closed_loop_stable"] is False
+    assert d["gain_margin_dB"] == math.inf and "do not measure" in d["warning"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a stable loop: no warning
+        assert analyze_state_feedback(model, _K).to_dict()["stable"] is True
+
+
+def test_absurd_gains_are_refused_before_any_linear_algebra(link):
+    model, _ = link
+    with pytest.raises(SpecificationError, match=r"the gain has an entry of 1e\+300, beyond "
+                       r"1e\+06"):
+        analyze_state_feedback(model, [1e300, 1e300, 1e300, 1e300])

@@ -70,3 +70,17 @@ def test_uncontrollable_model_is_refused():
     m = LinearModel([[-1, 0], [0, -2]], [[1], [0]], [[1, 0]], [[0]], ("a", "b"), ("u",), ("y",))
     with pytest.raises(DesignError, match="not controllable"):
         place(m, poles=[-3, -4])
+
+
+@pytest.mark.parametrize("poles, message", [
+    ([1, 2, -3, -4], "pole 1 is in the right half-plane: the closed loop would not be stable; "
+     "give every pole a negative real part (e.g. -30)"),
+    ([0.5 + 3j, 0.5 - 3j, -3, -4], "pole 0.5+3j is in the right half-plane"),
+    ([0, -2, -3, -4], "pole 0 is on the imaginary axis"),
+    ([-1e7, -2, -3, -4], "pole -1e+07 is beyond 1e+06 rad/s from the origin"),
+])
+def test_poles_that_cannot_make_a_stable_lab_loop_are_refused(poles, message):
+    model = linear_model(rotary_flexible_joint_nominal())
+    with pytest.raises(DesignError) as exc:
+        place(model, poles=poles)
+    assert str(exc.value).startswith(message)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from flexlab.errors import DataError
-from flexlab.identify.free_oscillation import identify_two_peaks
+from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.identify.repeated import average_free_oscillations, identify_repeated
 
 J = 3.8e-3
@@ -53,3 +53,14 @@ def test_bad_records_are_named():
         average_free_oscillations([a, b])
     with pytest.raises(DataError, match="1 labels for 2 records"):
         average_free_oscillations([a, a], labels=["x"])
+
+
+def test_the_same_record_twice_is_refused():
+    t = np.arange(0, 5, 1e-3)
+    x = _decay(17.8, 0.02, 0.1, t)
+    with pytest.raises(DataError, match="records 'tip' and 'base' hold the same samples"):
+        identify_repeated([(t, x), (t, 0.5 * x), (t, x)], inertia=J,
+                          labels=("tip", "middle", "base"))
+    r = identify_free_oscillation(t, x, inertia=J)
+    with pytest.raises(DataError, match="records 'a' and 'b' have the same peaks"):
+        average_free_oscillations([r, r], labels=("a", "b"))

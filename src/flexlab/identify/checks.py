@@ -52,7 +52,8 @@ def check_record(time, signal, *, name: str = "alpha", min_samples: int = 2,
     Returns
     -------
     time, signal, step : ndarray, ndarray, float
-        The step is the median step.
+        The step is that of :func:`flexlab.timebase.check_even_sampling` (the median
+        step when ``even`` is False).
     """
     for what, arr in (("time", time), (repr(name), signal)):
         if np.iscomplexobj(arr):

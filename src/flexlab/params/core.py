@@ -196,10 +196,9 @@ class ParameterSet(Mapping[str, float]):
                 except (OverflowError, ZeroDivisionError, ValueError):
                     value = float("nan")
                 values[key] = value
-                rec = dc_replace(rec, value=value)
-                check_value(rec.name, rec.value, rec.kind, rec.description, rec.unit,
+                check_value(rec.name, value, rec.kind, rec.description, rec.unit,
                             bounds=rec.bounds, derived_from=", ".join(inputs))
-                out[key] = rec
+                out[key] = dc_replace(rec, value=value)
         return out
 
     # --- mapping protocol -----------------------------------------------------

@@ -84,6 +84,12 @@ def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
     problem = writable_folder(real)
     if problem:
         raise OutputError(f"output folder {given} {problem}; choose another --out {_NOTHING}")
+    holder = None if locked_by_us else FolderLock(real, lock_name).holder()
+    if holder is not None:
+        raise OutputError(f"another flexlab run (pid {holder.get('pid', '?')} on "
+                          f"{holder.get('host', '?')}, started {holder.get('started_utc', '?')}) "
+                          f"is writing into {given}; wait for it to finish or choose another "
+                          "--out")
     ours = {lock_name, reserve_name}  # left by a killed run: not the user's
     entries = sorted(n for n in os.listdir(real) if n not in _IGNORED and n not in ours)
     if not entries:
@@ -101,12 +107,6 @@ def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
     if earlier.exists() and not made:
         raise OutputError(f"output folder {given} has a {earlier_name} entry that flexlab did "
                           f"not make; rename it or choose another --out {_NOTHING}")
-    holder = None if locked_by_us else FolderLock(real, lock_name).holder()
-    if holder is not None:
-        raise OutputError(f"another flexlab run (pid {holder.get('pid', '?')} on "
-                          f"{holder.get('host', '?')}, started {holder.get('started_utc', '?')}) "
-                          f"is writing into {given}; wait for it to finish or choose another "
-                          "--out")
     return ("interrupted result" if marker.get("state") == "running" else "earlier result",
             marker)
 
