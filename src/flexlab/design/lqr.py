@@ -68,6 +68,10 @@ class LQRDesign:
         }
 
 
+#: Largest ratio of the largest weight to R's smallest eigenvalue that is solved reliably.
+MAX_WEIGHT_SPREAD = 1e12
+
+
 def diagonal_weights(q: Sequence[float], r: float | Sequence[float], n_states: int,
                      n_inputs: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Build ``Q = diag(q)`` and ``R = diag(r)`` with checks on the counts and signs.
@@ -112,6 +116,18 @@ def _check_weights(Q: np.ndarray, R: np.ndarray, n: int, m: int) -> None:
     if r_eig.min() <= 0:
         raise DesignError(f"R must be positive definite; its smallest eigenvalue is "
                           f"{r_eig.min():.3g}")
+    spread = max(float(q_eig.max()), float(r_eig.max())) / float(r_eig.min())
+    if spread > MAX_WEIGHT_SPREAD:
+        raise DesignError(f"the weights span {spread:.3g} from R's smallest eigenvalue "
+                          f"({r_eig.min():.3g}) to the largest weight; beyond "
+                          f"{MAX_WEIGHT_SPREAD:g} the Riccati equation cannot be solved "
+                          "reliably: bring Q and R closer (only their ratio matters)")
+
+
+def _no_solution(model: LinearModel) -> str:
+    return ("no stabilizing LQR solution: the weights leave an unstable or marginal mode "
+            f"unobserved by the cost (give q1, the weight of {model.states[0]}, a positive "
+            "value)")
 
 
 def lqr(model: LinearModel, *, Q, R) -> LQRDesign:
@@ -157,18 +173,12 @@ def lqr(model: LinearModel, *, Q, R) -> LQRDesign:
     try:
         S = scipy.linalg.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(
-            "no stabilizing LQR solution: the weights leave an unstable or marginal mode "
-            "unobserved by the cost (give the servo angle weight q1 a positive value)"
-        ) from exc
+        raise DesignError(_no_solution(model)) from exc
     K = np.linalg.solve(R, B.T @ S)
     poles = np.linalg.eigvals(A - B @ K)
     margin = -1e-9 * max(1.0, float(np.abs(poles).max())) if np.all(np.isfinite(poles)) else 0
     if not np.all(np.isfinite(K)) or np.any(poles.real >= margin):
-        raise DesignError(
-            "no stabilizing LQR solution: the weights leave an unstable or marginal mode "
-            "unobserved by the cost (give the servo angle weight q1 a positive value)"
-        )
+        raise DesignError(_no_solution(model))
     poles = poles[np.lexsort((poles.imag, poles.real))]
     return LQRDesign(K=K, riccati_solution=S, closed_loop_poles=poles, Q=Q, R=R,
                      states=model.states)

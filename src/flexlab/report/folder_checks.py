@@ -86,10 +86,10 @@ def check_target(path: Path, *, given: Path, marker_name: str, lock_name: str,
         raise OutputError(f"output folder {given} {problem}; choose another --out {_NOTHING}")
     holder = None if locked_by_us else FolderLock(real, lock_name).holder()
     if holder is not None:
-        raise OutputError(f"another flexlab run (pid {holder.get('pid', '?')} on "
-                          f"{holder.get('host', '?')}, started {holder.get('started_utc', '?')}) "
-                          f"is writing into {given}; wait for it to finish or choose another "
-                          "--out")
+        pid, host = holder.get("pid") or "?", holder.get("host") or "?"
+        raise OutputError(f"another flexlab run (pid {pid} on {host}, started "
+                          f"{holder.get('started_utc') or '?'}) is writing into {given}; wait "
+                          "for it to finish or choose another --out")
     ours = {lock_name, reserve_name}  # left by a killed run: not the user's
     entries = sorted(n for n in os.listdir(real) if n not in _IGNORED and n not in ours)
     if not entries:

@@ -42,8 +42,8 @@ How a lab run uses it::
     # leaving the block commits (marker "complete"), or, on an exception, records the
     # failure in the marker and results.json and re-raises it
 
-:meth:`OutputFolder.write_lab_result` does the last three steps for a finished
-``LabResult`` (stages not written yet, then results and report).
+:meth:`OutputFolder.write_lab_result` does the last steps for a finished ``LabResult``
+(results.json first, then the stages not written yet, then the report).
 """
 
 from __future__ import annotations
@@ -254,10 +254,11 @@ class OutputFolder:
             self._lock.acquire()
         except BlockingIOError as exc:
             who = getattr(exc, "holder", {}) or {}
+            pid, host = who.get("pid") or "?", who.get("host") or "?"
             raise OutputError(
-                f"another flexlab run (pid {who.get('pid', '?')} on {who.get('host', '?')}, "
-                f"started {who.get('started_utc', '?')}) is writing into {self.given}; wait "
-                "for it to finish or choose another --out") from None
+                f"another flexlab run (pid {pid} on {host}, started "
+                f"{who.get('started_utc') or '?'}) is writing into {self.given}; wait for it "
+                "to finish or choose another --out") from None
         except OSError as exc:
             raise OutputError(f"cannot lock the output folder {self.given}: "
                               f"{describe_os_error(exc)}", errno=exc.errno) from None
@@ -393,14 +394,19 @@ class OutputFolder:
         return self.path / "report.html"
 
     def write_lab_result(self, result, *, lab_title: str) -> dict[str, Path]:
-        """Write a finished ``LabResult``: the stages not written yet, results, report."""
+        """Write a finished ``LabResult``: results.json, the stages not written yet, report.
+
+        ``results.json`` (small) goes first, so that a disk filling up while the data are
+        written still leaves the results, with ``output_failures`` naming what is missing.
+        """
         from flexlab.report.lab_report import build_report
         from flexlab.report.text import with_numbers
 
+        self.write_results(result.results)
         for name, run in result.runs.items():
             if name not in self._manifest.stages:
                 self.stage_written(name, run)
-        self.write_results(result.results)
+        self._write_marker()
         numeric = replace(result, results=with_numbers(result.results))
         self.write_report(lambda figures: build_report(numeric, lab_title=lab_title,
                                                        figures_dir=figures).to_html())
