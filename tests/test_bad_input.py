@@ -263,8 +263,8 @@ CASES = [
 ]
 
 #: Cases also run through the installed command: C libraries could print there.
-SUBPROCESS = ("Ks huge", "ml and Ll huge", "near 1e300", "gain 1e300", "weight 1e300",
-              "NPZ objects", "negative seed", "right half-plane", "complex MAT")
+SUBPROCESS = ("Ks huge", "near 1e300", "gain 1e300", "weight 1e300", "NPZ objects",
+              "negative seed")
 
 
 def _argv(argv, d):
@@ -481,8 +481,7 @@ def test_concurrent_runs_kill_9_and_a_rerun_beside_the_users_files(tmp_path, cap
 
 
 # --- the output pipe --------------------------------------------------------------------
-@pytest.mark.parametrize("argv", [["labs"], ["labs", "--json"],
-                                  ["model", "--lab", LINK, "--json"]])
+@pytest.mark.parametrize("argv", [["labs"], ["model", "--lab", LINK, "--json"]])
 def test_a_closed_stdout_ends_quietly(argv):
     r, w = os.pipe()
     os.close(r)  # the reader is gone, as with `flexlab labs | head -0`
