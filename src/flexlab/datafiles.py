@@ -42,6 +42,7 @@ import numpy as np
 
 from flexlab.csv_table import read_csv_table
 from flexlab.errors import DataError
+from flexlab.fileio import file_head
 from flexlab.mat_records import load_mat, pick_record, record_of
 from flexlab.runs import SIGNAL_UNITS, Run, column_name
 from flexlab.units import RAD_PER_DEG
@@ -370,12 +371,7 @@ def _read_npz_signal(p: Path, signal: str):
 
 
 def _read_npz_run(p: Path) -> Run:
-    try:
-        with open(p, "rb") as f:
-            magic = f.read(4)
-    except OSError as exc:
-        raise DataError(f"cannot read {p.name}: {exc.strerror}") from None
-    if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
+    if file_head(p, 4) not in (b"PK\x03\x04", b"PK\x05\x06"):
         raise DataError(f"{p.name} is not an NPZ file (not a zip archive of numpy arrays)")
     try:
         with np.load(p, allow_pickle=False) as f:

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-from flexlab.errors import OutputError
+from flexlab.errors import DataError, OutputError
 
 __all__ = ["TEMP_FILE_PATTERN", "FolderLock", "atomic_write", "current_umask", "describe_os_error",
            "file_mode"]
@@ -166,6 +166,16 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[Any]], Any], *,
     return path
 
 
+def file_head(path: str | os.PathLike, n_bytes: int) -> bytes:
+    """The first ``n_bytes`` of a file (to recognise its format), or a ``DataError``."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            return f.read(n_bytes)
+    except OSError as exc:
+        raise DataError(f"cannot read {p.name}: {exc.strerror}") from None
+
+
 def hold_space(path: str | os.PathLike, n_bytes: int) -> Path:
     """Write ``n_bytes`` zeros to ``path`` (synced), to be deleted when the space is needed.
 
@@ -290,37 +300,32 @@ class FolderLock:
 
 
 def _try_lock(fd: int) -> bool:
+    return _lock_op(fd, lock=True)
+
+
+def _unlock(fd: int) -> None:
+    _lock_op(fd, lock=False)
+
+
+def _lock_op(fd: int, *, lock: bool) -> bool:
+    """Take (non-blocking) or release the lock on ``fd``; False if another holds it."""
     try:
         import fcntl
-    except ImportError:  # Windows
+    except ImportError:  # Windows: a byte-range lock on the first byte
         import msvcrt
 
+        mode = msvcrt.LK_NBLCK if lock else msvcrt.LK_UNLCK
         try:
             os.lseek(fd, 0, os.SEEK_SET)
-            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            msvcrt.locking(fd, mode, 1)
         except OSError:
             return False
         return True
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, (fcntl.LOCK_EX | fcntl.LOCK_NB) if lock else fcntl.LOCK_UN)
     except OSError:
         return False
     return True
-
-
-def _unlock(fd: int) -> None:
-    try:
-        import fcntl
-    except ImportError:  # Windows
-        import msvcrt
-
-        try:
-            os.lseek(fd, 0, os.SEEK_SET)
-            msvcrt.locking(fd, msvcrt.LK_UNLCK, 1)
-        except OSError:
-            pass
-        return
-    fcntl.flock(fd, fcntl.LOCK_UN)
 
 
 def _read_info(fd: int) -> dict | None:

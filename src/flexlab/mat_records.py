@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from flexlab.errors import DataError
+from flexlab.fileio import file_head
 
 __all__ = ["MatRecord", "load_mat", "matrix_variables", "parse_var", "pick_record",
            "record_of"]
@@ -51,12 +52,7 @@ def load_mat(p: Path) -> dict:
     """The variables of a MAT file (v4 to v7); a one-line error for anything else."""
     from scipy.io import loadmat
 
-    try:
-        with open(p, "rb") as f:
-            head = f.read(128)
-    except OSError as exc:
-        raise DataError(f"cannot read {p.name}: {exc.strerror}") from None
-    if head.startswith(_V73):
+    if file_head(p, 128).startswith(_V73):
         raise DataError(f"{p.name} is a MATLAB v7.3 (HDF5) file, which flexlab does not read; "
                         "save it again in MATLAB with save(..., '-v7')")
     try:

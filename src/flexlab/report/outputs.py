@@ -260,6 +260,7 @@ class OutputFolder:
                 f"{who.get('started_utc') or '?'}) is writing into {self.given}; wait for it "
                 "to finish or choose another --out") from None
         except OSError as exc:
+            self._release(remove_created=True)
             raise OutputError(f"cannot lock the output folder {self.given}: "
                               f"{describe_os_error(exc)}", errno=exc.errno) from None
         try:
@@ -359,6 +360,8 @@ class OutputFolder:
 
         self._begin()
         self._results = json_ready(dict(results))
+        if self._manifest.failures:  # a failure recorded before stays on record
+            self._results["output_failures"] = list(self._manifest.failures)
         self._dump_results()
         self._write_marker()
         return self.path / "results.json"
@@ -406,7 +409,6 @@ class OutputFolder:
         for name, run in result.runs.items():
             if name not in self._manifest.stages:
                 self.stage_written(name, run)
-        self._write_marker()
         numeric = replace(result, results=with_numbers(result.results))
         self.write_report(lambda figures: build_report(numeric, lab_title=lab_title,
                                                        figures_dir=figures).to_html())
