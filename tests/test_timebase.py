@@ -1,4 +1,5 @@
-"""The one resampling rule for records from a real clock, and the identifications using it."""
+"""The time base: the resampling rule for records from a real clock, the strict even-sampling
+test, and the identifications using them."""
 
 import numpy as np
 import pytest
@@ -7,7 +8,12 @@ from flexlab.errors import DataError
 from flexlab.identify.free_oscillation import identify_free_oscillation
 from flexlab.identify.spectrum import amplitude_spectrum, spectrum_peaks
 from flexlab.identify.sweep import identify_sweep
-from flexlab.timebase import resample_to_grid
+from flexlab.timebase import (
+    EVEN_SAMPLING_RTOL,
+    check_even_sampling,
+    resample_to_grid,
+    sampling_step,
+)
 
 DT = 1e-3
 
@@ -86,3 +92,38 @@ def test_sweep_and_free_oscillation_identify_jittered_records_and_say_so():
     assert free.damping_ratio == pytest.approx(clean.damping_ratio, rel=0.02)
     assert free.to_dict()["timebase"]["missing_samples"] == 0
     assert "timebase" not in clean.to_dict()
+
+
+T = np.arange(5000) * 1e-3
+
+
+def test_an_even_record_gives_its_step():
+    assert check_even_sampling(T) == pytest.approx(1e-3, rel=1e-12)
+    rng = np.random.default_rng(0)
+    jitter = T + rng.uniform(-1, 1, T.size) * 0.4 * EVEN_SAMPLING_RTOL * 1e-3
+    assert check_even_sampling(jitter) == pytest.approx(1e-3, rel=1e-3)
+
+
+def test_missing_rows_are_refused_with_the_place_and_the_count():
+    cut = np.delete(T, np.arange(2001, 3001))  # one second of rows removed
+    with pytest.raises(DataError) as exc:
+        check_even_sampling(cut, name="free.csv")
+    assert str(exc.value).startswith("free.csv is not evenly sampled: the step at t = 2 s is "
+                                     "1.001 s against a median of 0.001 s (about 1000 missing "
+                                     "samples)")
+
+
+def test_a_jump_smaller_than_a_step_is_refused_without_a_count():
+    t = T.copy()
+    t[100:] += 3e-4
+    with pytest.raises(DataError, match=r"the step at t = 0.099 s is 0.0013 s against a median "
+                       r"of 0.001 s; identification needs a fixed step \(within 1 %\)"):
+        check_even_sampling(t)
+
+
+def test_sampling_step_describes_the_worst_step():
+    s = sampling_step(np.delete(T, [10, 11]))
+    assert (s.step_s, s.max_step_s, s.worst_index) == pytest.approx((1e-3, 3e-3, 9))
+    assert not s.even() and s.relative_deviation == pytest.approx(2.0)
+    with pytest.raises(DataError, match="at least 2 samples"):
+        sampling_step([0.0])

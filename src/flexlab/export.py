@@ -40,8 +40,8 @@ import numpy as np
 
 from flexlab.display import short_repr
 from flexlab.errors import DataError, DesignError, SpecificationError
+from flexlab.fileio import atomic_write
 from flexlab.linear import LinearModel, poles_to_pairs
-from flexlab.runs import atomic_write
 
 __all__ = ["FORMATS", "DesignExport", "export_design", "export_from_lab", "export_from_results",
            "write_export"]

@@ -21,6 +21,10 @@ The rule (:func:`resample_to_grid`):
 The grid points of step 3 come from the record's own step, fitted by least squares
 (a host clock runs a few ppm off the board's: over a minute at 1 kHz that is a few
 samples), with the nominal step only as the starting guess.
+
+:func:`check_even_sampling` is the strict test (every step within
+:data:`EVEN_SAMPLING_RTOL` of the median) for code that cannot resample;
+:func:`sampling_step` describes a record's steps.
 """
 
 from __future__ import annotations
@@ -32,8 +36,8 @@ import numpy as np
 
 from flexlab.errors import DataError
 
-__all__ = ["EVEN_TOLERANCE", "MAX_GAP_SAMPLES", "MAX_MISSING_FRACTION", "Timebase",
-           "resample_to_grid"]
+__all__ = ["EVEN_SAMPLING_RTOL", "EVEN_TOLERANCE", "MAX_GAP_SAMPLES", "MAX_MISSING_FRACTION",
+           "SamplingStep", "Timebase", "check_even_sampling", "resample_to_grid", "sampling_step"]
 
 #: Steps within this fraction of the nominal one count as even.
 EVEN_TOLERANCE = 1e-6
@@ -211,3 +215,92 @@ def _fitted_step(t: np.ndarray, guess: float) -> tuple[float, float]:
         if span == t.size:
             return step, origin
         span = min(t.size, span * 8)
+
+
+#: Largest relative deviation of a step from the median step of an "evenly sampled" record.
+EVEN_SAMPLING_RTOL = 0.01
+
+
+@dataclass(frozen=True)
+class SamplingStep:
+    """The steps of a time vector.
+
+    Attributes
+    ----------
+    step_s : float
+        Median step.
+    mean_step_s : float
+        ``(t[-1] - t[0]) / (n - 1)``: the step of an evenly sampled record, free of the
+        rounding of single differences.
+    min_step_s, max_step_s : float
+        Shortest and longest step.
+    worst_index : int
+        Index ``i`` of the step ``t[i+1] - t[i]`` farthest from the median.
+    relative_deviation : float
+        ``|worst step - median| / median``.
+    """
+
+    step_s: float
+    mean_step_s: float
+    min_step_s: float
+    max_step_s: float
+    worst_index: int
+    relative_deviation: float
+
+    def even(self, rtol: float = EVEN_SAMPLING_RTOL) -> bool:
+        """True when every step is within ``rtol`` of the median."""
+        return self.relative_deviation <= rtol
+
+
+def sampling_step(time) -> SamplingStep:
+    """Median, extreme and worst steps of an increasing time vector (at least 2 samples)."""
+    t = np.asarray(time, dtype=float).ravel()
+    if t.size < 2:
+        raise DataError(f"a time base needs at least 2 samples; got {t.size}")
+    d = np.diff(t)
+    step = float(np.median(d))
+    if not (np.isfinite(step) and step > 0):
+        raise DataError("time is not increasing")
+    dev = np.abs(d - step)
+    worst = int(np.argmax(dev))
+    mean = float((t[-1] - t[0]) / (t.size - 1))
+    return SamplingStep(step, mean, float(d.min()), float(d.max()), worst,
+                        float(dev[worst] / step))
+
+
+def check_even_sampling(time, *, rtol: float = EVEN_SAMPLING_RTOL, name: str = "the record"
+                        ) -> float:
+    """The sample step of an evenly sampled record, or a :class:`DataError` saying where not.
+
+    Parameters
+    ----------
+    time : array_like
+        Increasing sample times (s).
+    rtol : float
+        Largest accepted ``|step - median step| / median step``.
+    name : str
+        What the record is, for the message (a file name).
+
+    Returns
+    -------
+    float
+        The step (s), ``(t[-1] - t[0]) / (n - 1)``.
+
+    Raises
+    ------
+    DataError
+        A step deviates more than ``rtol``; the message gives where, by how much, and
+        how many samples a gap would have held.
+    """
+    t = np.asarray(time, dtype=float).ravel()
+    s = sampling_step(t)
+    if s.even(rtol):
+        return s.mean_step_s
+    i = s.worst_index
+    d = float(t[i + 1] - t[i])
+    missing = int(round(d / s.step_s)) - 1
+    gap = f" (about {missing} missing samples)" if missing >= 1 else ""
+    raise DataError(
+        f"{name} is not evenly sampled: the step at t = {t[i]:.6g} s is {d:.6g} s against a "
+        f"median of {s.step_s:.6g} s{gap}; identification needs a fixed step (within "
+        f"{100 * rtol:g} %): record again or resample it to a fixed step first")

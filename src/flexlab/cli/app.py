@@ -30,7 +30,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``flexlab`` command; returns the exit status."""
+    """Entry point of the ``flexlab`` command; returns the exit status.
+
+    A closed stdout ends the command quietly and warnings print as one line
+    (:func:`flexlab.console.run_guarded`).
+    """
+    from flexlab.console import run_guarded
+
+    return run_guarded(_main, argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_number_lists(sys.argv[1:] if argv is None else argv))
     try:

@@ -38,7 +38,7 @@ def cmd_identify_free(args) -> int:
         return _identify_many(args, inertia=inertia, kind=kind, source=source, signal=signal)
     path = args.file[0]
     time, angle, what = read_signal(path, signal=signal, mat_units=args.mat_units,
-                                    units=args.units)
+                                    units=args.units, var=args.var)
     result = identify_free_oscillation(time, angle, inertia=inertia, n_peaks=args.n_peaks,
                                        name=signal, kind=kind)
     d = result.to_dict(kind=kind)
@@ -71,14 +71,14 @@ def cmd_identify_free(args) -> int:
 
 def _identify_many(args, *, inertia: float, kind: str, source: str, signal: str) -> int:
     """Identify each record of ``args.file`` and the average of their delta and T_osc."""
-    from flexlab.datafiles import read_signal
+    from flexlab.datafiles import read_signals
     from flexlab.identify.free_oscillation import identify_free_oscillation
     from flexlab.identify.repeated import average_free_oscillations
 
     results, reads = [], []
-    for path in args.file:
-        time, angle, what = read_signal(path, signal=signal, mat_units=args.mat_units,
-                                        units=args.units)
+    records = read_signals(args.file, signal=signal, mat_units=args.mat_units,
+                           units=args.units, var=args.var)
+    for path, (time, angle, what) in zip(args.file, records, strict=True):
         try:
             results.append(identify_free_oscillation(time, angle, inertia=inertia,
                                                      n_peaks=args.n_peaks, name=signal,
@@ -155,7 +155,7 @@ def cmd_identify_sweep(args) -> int:
         raise FlexlabError("give exactly one of --inertia J (kg*m^2) or --lab LAB")
     inertia, _kind, source = _body(args)
     time, angle, what = read_signal(args.file, signal=args.signal, mat_units=args.mat_units,
-                                    units=args.units)
+                                    units=args.units, var=args.var)
     result = identify_sweep(time, angle, inertia=inertia, band_Hz=(args.min_hz, args.max_hz),
                             name=args.signal)
     d = result.to_dict()
@@ -179,6 +179,8 @@ def _file_options(ip) -> None:
                     "carries none")
     ip.add_argument("--mat-units", choices=("deg", "rad"), default="deg",
                     help="angle unit in a MAT file (default deg, as QUARC scopes record)")
+    ip.add_argument("--var", metavar="NAME[:ROW]", help="MAT variable to read (e.g. ans, as "
+                    "QUARC's To File block names it) and its row (ans:3 = ans(3,:))")
 
 
 def add_parsers(sub) -> None:

@@ -63,12 +63,15 @@ def _lab_id(args) -> str:
 def cmd_run(args) -> int:
     """Do the whole lab and write results.json, report.html, figures and data."""
     from flexlab.params import parse_assignments
-    from flexlab.report.outputs import check_output_folder, write_lab_outputs
+    from flexlab.preflight import check_seed
+    from flexlab.report.outputs import OutputFolder
 
     lab = load_lab(_lab_id(args))
     overrides = parse_assignments(args.set)
     lab.parameters(overrides)  # validate before any experiment
-    check_output_folder(args.out)
+    check_seed(args.seed)
+    folder = OutputFolder(args.out, lab=lab.id)
+    folder.check()  # refusals and free space, before any experiment
     options: dict[str, Any] = {"seed": args.seed, "overrides": overrides,
                                **_design_options(args, lab)}
     if args.band is not None:  # else the lab's own band (2 % link, 4 % joint, 5 % cart)
@@ -85,8 +88,9 @@ def cmd_run(args) -> int:
         if not quiet:
             print(f"  - {msg}", file=sys.stderr)
 
-    result = lab.run(config, rig_factory=rig_factory, progress=progress)
-    paths = write_lab_outputs(result, args.out)
+    with folder:  # locked for this run; a failure is recorded there, the data kept
+        result = lab.run(config, rig_factory=rig_factory, progress=progress)
+        paths = folder.write_lab_result(result)
     r = result.results
     lines = [f"{lab.title} lab on the {r['rig'].get('kind', '?')} rig (seed {args.seed})",
              *lab.summary_lines(r), f"wrote {paths['report']}"]

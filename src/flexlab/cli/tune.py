@@ -15,6 +15,9 @@ def cmd_tune(args) -> int:
     if lab.tuning_problem is None:
         raise DesignError(f"{lab.id} has no tuning problem yet: design with 'flexlab design "
                           f"{'place' if lab.design_method == 'pole placement' else 'lqr'}'")
+    from flexlab.preflight import check_seed
+
+    check_seed(args.seed)
     plot = plot_path(args.plot) if args.plot else None  # checked before any work
     problem = lab.tuning_problem(params)
     if args.sweep is not None:

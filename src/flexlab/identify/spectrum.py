@@ -23,6 +23,7 @@ import numpy as np
 
 from flexlab.display import frame, short_repr
 from flexlab.errors import DataError
+from flexlab.identify.checks import check_record
 from flexlab.timebase import Timebase, resample_to_grid
 
 
@@ -71,17 +72,7 @@ class SpectralPeak:
 
 
 def _prepare(time, signal) -> tuple[np.ndarray, float, Timebase | None]:
-    t = np.asarray(time, dtype=float)
-    y = np.asarray(signal, dtype=float)
-    if t.shape != y.shape or t.ndim != 1:
-        raise DataError(f"time and signal must be 1-D arrays of the same length; got {t.shape} "
-                        f"and {y.shape}")
-    if t.size < 16:
-        raise DataError(f"a spectrum needs at least 16 samples; got {t.size}")
-    if not np.all(np.isfinite(y)):
-        raise DataError("the signal contains NaN or infinite values; remove or fill them first")
-    if np.any(np.diff(t) <= 0):
-        raise DataError("time is not strictly increasing")
+    t, y, _step = check_record(time, signal, name="the signal", min_samples=16, even=False)
     # a real clock's jitter or a few lost samples: back onto the grid (flexlab.timebase)
     t, (y,), timebase = resample_to_grid(t, y, what="the spectrum's record")
     return y - y.mean(), float(np.mean(np.diff(t))), timebase if timebase.resampled else None

@@ -182,7 +182,7 @@ def tracking_section(ctx: ReportContext) -> None:
         "the motorized cart sticks as soon as the controller's force falls inside the Coulomb "
         "friction band, leaving an offset. The integrator keeps raising the force until the "
         "cart breaks away, and removes it."
-        if all(isinstance(x["steady_state_error_mm"], float) for x in (lq, li)) else
+        if not (lq.get("stop_reason") or li.get("stop_reason")) else
         "A rig run did not complete; see its figure.")
     rows = []
     for title, stage, design in (("LQR", "lqr_rig", r["design"]), ("LQI", "lqi_rig",
@@ -240,8 +240,7 @@ def notes_text(results) -> str:
 
 def build(result, *, figures_dir: Path) -> Report:
     """Assemble the report of a linear lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
-                        Path(figures_dir), result)
+    ctx = ReportContext.for_result(result, figures_dir)
     rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
     summary_table(ctx, STAGES, caption="Specifications met (lab sec. 5, +-20 mm square wave at "
                   "0.33 Hz)")

@@ -229,8 +229,7 @@ def velocity_section(ctx: ReportContext) -> None:
 
 def build(result, *, figures_dir: Path) -> Report:
     """Assemble the report of a joint lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
-                        Path(figures_dir), result)
+    ctx = ReportContext.for_result(result, figures_dir)
     true = ctx.results["rig"].get("true_parameters", {})
     used = ctx.results["parameters"]["used"]
     rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "

@@ -173,9 +173,9 @@ def tracking_section(ctx: ReportContext) -> None:
         f"{sim['overshoot_percent']:.2f} % against {full['overshoot_percent']:.2f} %; largest "
         f"link deflection {sim[key]:.2f} deg against {full[key]:.2f} deg. The rig's extra "
         "friction and the unmodelled bending modes account for the difference."
-        if all(isinstance(x["settling_time_s"], float) for x in (sim, full)) else
+        if not (sim.get("stop_reason") or full.get("stop_reason")) else
         "The simulation or the rig run did not complete; see the figures.")
-    if all(isinstance(x[key], float) for x in (full, part)):
+    if not (full.get("stop_reason") or part.get("stop_reason")):
         ratio = part[key] / max(full[key], 1e-9)
         rep.paragraph(
             f"Full against partial-state feedback (Figure {cmp2}): without the α and α̇ "
@@ -226,8 +226,7 @@ def notes_text(results) -> str:
 
 def build(result, *, figures_dir: Path) -> Report:
     """Assemble the report of a link lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext(Report(f"{result.lab.title} lab report"), result.results, result.runs,
-                        Path(figures_dir), result)
+    ctx = ReportContext.for_result(result, figures_dir)
     rig_note(ctx, "All angles are shown in degrees; computations use radians.")
     summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook sec. 3.1)")
     parameters_table(ctx, heading="1. Parameters", notes=(SOURCES,))

@@ -16,7 +16,7 @@ from typing import Any
 
 from flexlab.plotting.figures import save_png, validation_figure
 from flexlab.report.html import Report, pass_fail
-from flexlab.report.text import fixed, table_value
+from flexlab.report.text import fixed, table_value, with_numbers
 from flexlab.runs import Run
 
 __all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "spec_check_table",
@@ -32,7 +32,8 @@ class ReportContext:
     report : Report
         The report under construction.
     results : mapping
-        The JSON-ready results of the run (``inf``/``nan`` as strings).
+        The results of the run as results.json holds them, numbers as floats (also
+        ``inf`` and ``nan``: :func:`flexlab.report.text.with_numbers`).
     runs : mapping
         The recorded runs by name.
     figures_dir : Path
@@ -46,6 +47,16 @@ class ReportContext:
     runs: Mapping[str, Run]
     figures_dir: Path
     result: Any = None
+
+    @classmethod
+    def for_result(cls, result, figures_dir: Path) -> ReportContext:
+        """The context of a lab ``result``'s report, titled after its lab.
+
+        The results are those written to results.json with the non-finite numbers as
+        floats again (``inf``, ``nan``), so that every number formats.
+        """
+        return cls(Report(f"{result.lab.title} lab report"), with_numbers(result.results),
+                   result.runs, Path(figures_dir), result)
 
     def figure(self, name: str, figure, *, caption: str, alt: str) -> int:
         """Write ``figure`` as ``fig<N>_<name>.png``, embed it; returns its number ``N``."""
@@ -125,7 +136,7 @@ def tracking_figures(ctx: ReportContext, stages: Mapping[str, str],
     nums = {}
     for name, title in stages.items():
         s = ctx.results[name]
-        done = isinstance(s["settling_time_s"], float)
+        done = not s.get("stop_reason")
         nums[name] = ctx.figure(name, draw(ctx.runs[name], title),
                                 caption=f"{title}: {describe(s)}" if done else
                                 f"{title}: {s.get('stop_reason')}", alt=name)
