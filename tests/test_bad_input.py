@@ -174,8 +174,8 @@ CASES = [
     ("column twice", free("twice.csv"), "column 'alpha_rad' appears twice in the header"),
     ("time backwards", free("back.csv"), "time is not increasing at sample 1"),
     ("nan values", free("nan.csv"), "NaN or infinite values"),
-    ("rows missing", free("gap.csv"), "is not evenly sampled: the step at t = 1.999 s is "
-     "1.001 s against a median of 0.001 s (about 1000 missing samples)"),
+    ("rows missing", free("gap.csv"), "a gap of 1001 ms at t = 1.999 s (1000 missing samples, "
+     "at most 10 allowed); the record is too irregular to resample"),
     ("milliseconds", free("ms.csv"), "is the time column in milliseconds under a seconds "
      "header (time_s)?"),
     ("near 1e300", free("big.csv"), "'alpha' reaches 1e+299"),
@@ -228,7 +228,7 @@ CASES = [
     ("sweep in ms", ["identify", "sweep", "{d}/ms.csv", "--inertia", "0.0038"],
      "is the time column in milliseconds"),
     ("sweep gap", ["identify", "sweep", "{d}/gap.csv", "--inertia", "0.0038"],
-     "is not evenly sampled"),
+     "the record is too irregular to resample"),
     # beam and frequency analysis
     ("beam plot folder", ["beam", "--lab", LINK, "--plot", "{d}/no/such/modes.png"],
      "does not exist"),

@@ -22,7 +22,8 @@ X = 0.1 * np.exp(-0.36 * T) * np.cos(17.8 * T)
     (T[::-1], X, "time is not strictly increasing (at sample 1"),
     (T, X * 1e300, "'alpha' reaches 1e+299 (SI units: rad, m, V)"),
     (T * 1e12, X, "time reaches 5e+12 s"),
-    (np.delete(T, range(2000, 3000)), np.delete(X, range(2000, 3000)), "is not evenly sampled"),
+    (np.delete(T, range(2000, 3000)), np.delete(X, range(2000, 3000)),
+         "a gap of 1001 ms at t = 1.999 s (1000 missing samples"),
 ])
 def test_bad_records(time, signal, fragment):
     with pytest.raises(DataError) as exc:
@@ -69,5 +70,5 @@ def test_time_in_milliseconds_under_a_seconds_header_is_caught_by_the_period():
 def test_uneven_sampling_changes_the_answer_so_it_is_refused():
     """Rows removed from a record move the peaks: refused rather than a wrong stiffness."""
     keep = (T < 2.0) | (T >= 3.0)
-    with pytest.raises(DataError, match="not evenly sampled"):
+    with pytest.raises(DataError, match="1000 missing samples, at most 10 allowed"):
         identify_free_oscillation(T[keep], X[keep], inertia=3.8e-3)
