@@ -13,6 +13,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from flexlab.control.linear_form import RateEstimatorForm
+
 
 class FilteredDerivative:
     """Discrete filtered differentiator.
@@ -53,3 +57,20 @@ class FilteredDerivative:
         self._v = self.a * self._v + self.b * (y - self._prev)
         self._prev = y
         return self._v
+
+    def linear_form(self) -> RateEstimatorForm:
+        """The filter as a linear system on ``z = [v[k-1], y[k-1]]``.
+
+        ``v[k] = a z_1 + b (y[k] - z_2)``; the first sample sets ``z = [0, y[0]]``, so its
+        velocity is zero.
+
+        Examples
+        --------
+        >>> f = FilteredDerivative(sample_time_s=1e-3, cutoff_rad_s=100.0).linear_form()
+        >>> f.c.tolist() == [f.A[0, 0], f.A[0, 1]], f.z0y.tolist()
+        (True, [0.0, 1.0])
+        """
+        a, b = self.a, self.b
+        return RateEstimatorForm(np.array([[a, -b], [0.0, 0.0]]), np.array([b, 1.0]),
+                                 np.array([a, -b]), b, np.zeros(2), np.array([0.0, 1.0]),
+                                 {"type": "filtered derivative", "cutoff_rad_s": self.cutoff_rad_s})

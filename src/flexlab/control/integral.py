@@ -20,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from flexlab.control.derivative import FilteredDerivative
+from flexlab.control.linear_form import LinearControllerForm, padded, state_feedback_form
 
 #: Default velocity filter bandwidth of both carts (rad/s).
 DEFAULT_CUTOFF_RAD_S = 2 * np.pi * 50.0
@@ -125,6 +126,35 @@ class IntegralStateFeedback:
         p0, p1 = self.positions
         return u, {"x_d": ref, "voltage_demand": u, f"{p0}_dot": vc, f"{p1}_dot": v2,
                    "integral_error": self.integral}
+
+    def linear_form(self, n_samples: int) -> LinearControllerForm | None:
+        """The controller as a :class:`LinearControllerForm`, or ``None`` when it is not linear.
+
+        Linear: the plain forward-Euler integrator.  Not linear (``None``): an error
+        limit or an integration band, the amplifier anti-windup with a non-zero
+        ``Ki``, or a reset on a setpoint that changes within ``n_samples``.
+
+        Examples
+        --------
+        >>> c = IntegralStateFeedback([100, 50, 10, 5], integral_gain=200.0, setpoint=[0.02],
+        ...                           sample_time_s=1e-3, max_voltage_V=None)
+        >>> list(c.linear_form(10).signals)
+        ['x_d', 'voltage_demand', 'x_c_dot', 'x_2_dot', 'integral_error']
+        >>> IntegralStateFeedback([100, 50, 10, 5], integral_gain=200.0, setpoint=[0.02],
+        ...                       sample_time_s=1e-3).linear_form(10) is None  # anti-windup
+        True
+        """
+        ref = padded(self.setpoint, n_samples)
+        if (self.integral_band is not None or self.integral_error_limit is not None
+                or (self.max_voltage_V is not None and self.integral_gain != 0.0)
+                or (self.reset_on_setpoint_change and np.any(ref[1:] != ref[:-1]))):
+            return None
+        k1, k2, k3, k4 = self._k
+        return state_feedback_form(
+            reference_gain=k1 + k2, position_gains=(k1, k2), rate_gains=(k3, k4),
+            estimators=[d.linear_form() for d in self._diff], positions=self.positions,
+            zero_at_start=(False, False), reference=ref, reference_signal="x_d",
+            integral=(self.integral_gain, 1, self.sample_time_s), description=self.describe())
 
     def describe(self) -> dict:
         """Provenance of the controller."""

@@ -26,6 +26,8 @@ import math
 
 import numpy as np
 
+from flexlab.control.linear_form import RateEstimatorForm
+
 
 class HighGainObserver:
     """Discrete high-gain observer giving the rate of one measured angle.
@@ -99,6 +101,26 @@ class HighGainObserver:
         self._x = [a * x1 + b * x2 + g1 * y0 + r1 * dy, c * x1 + d * x2 + g2 * y0 + r2 * dy]
         self._y = float(y)
         return self._x[1]
+
+    def linear_form(self) -> RateEstimatorForm:
+        """The observer as a linear system on ``z = [x1_hat, x2_hat, y[k-1]]``.
+
+        ``x_hat[k] = Phi x_hat[k-1] + (Gam - Ramp) y[k-1] + Ramp y[k]`` and the rate is its
+        second entry; the first sample sets ``z = [y[0], 0, y[0]]``, an equilibrium, so
+        its rate is zero (up to rounding).
+
+        Examples
+        --------
+        >>> f = HighGainObserver(sample_time_s=1e-3, cutoff_rad_s=200.0).linear_form()
+        >>> f.A.shape, f.z0y.tolist()
+        ((3, 3), [1.0, 0.0, 1.0])
+        """
+        (a, b), (c, d) = self._Phi
+        g1, g2 = self._Gam
+        r1, r2 = self._Ramp
+        A = np.array([[a, b, g1 - r1], [c, d, g2 - r2], [0.0, 0.0, 0.0]])
+        return RateEstimatorForm(A, np.array([r1, r2, 1.0]), A[1].copy(), r2, np.zeros(3),
+                                 np.array([1.0, 0.0, 1.0]), self.describe())
 
     def describe(self) -> dict:
         """Provenance."""

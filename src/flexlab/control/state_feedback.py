@@ -15,6 +15,12 @@ from typing import Any
 import numpy as np
 
 from flexlab.control.derivative import FilteredDerivative
+from flexlab.control.linear_form import (
+    LinearControllerForm,
+    RateEstimatorForm,
+    padded,
+    state_feedback_form,
+)
 
 #: Default bandwidth of the velocity filters (rad/s).
 DEFAULT_DERIVATIVE_CUTOFF_RAD_S = 2 * np.pi * 50.0
@@ -33,6 +39,21 @@ class OpenLoop:
         """Voltage for sample ``k``."""
         v = float(self.voltage[k]) if k < self.voltage.size else 0.0
         return v, {"voltage_demand": v}
+
+    def linear_form(self, n_samples: int) -> LinearControllerForm:
+        """The voltage sequence as a form: no state, ``u = r`` (zero past its end).
+
+        Examples
+        --------
+        >>> OpenLoop([1.0, 2.0]).linear_form(3).reference[:, 0].tolist()
+        [1.0, 2.0, 0.0]
+        """
+        ref = padded(self.voltage, n_samples, fill=0.0)[:, None]
+        e = np.zeros(0)
+        return LinearControllerForm((), (), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 1)),
+                                    e, e, e, np.ones(1), e, np.zeros((0, 0)), ref,
+                                    {"voltage_demand": (e, e, np.ones(1))},
+                                    {"type": "open loop"})
 
 
 class StateFeedback:
@@ -122,6 +143,39 @@ class StateFeedback:
         for name, v in zip(self.positions, vel, strict=True):
             out[f"{name}_dot"] = v
         return u, out
+
+    def linear_form(self, n_samples: int) -> LinearControllerForm | None:
+        """The controller as a :class:`LinearControllerForm` for ``n_samples`` samples.
+
+        ``None`` when a velocity estimator offers no ``linear_form()``.
+
+        Examples
+        --------
+        >>> c = StateFeedback([10, -20, 1, 0.5], positions=("theta", "alpha"),
+        ...                   setpoint=[0.5], sample_time_s=1e-3, zero_at_start=("alpha",))
+        >>> f = c.linear_form(100)
+        >>> f.n_states, f.zero_at_start, list(f.signals)
+        (4, (False, True), ['setpoint', 'voltage_demand', 'theta_dot', 'alpha_dot'])
+        """
+        estimators: list[RateEstimatorForm] = []
+        for est in self._diff:
+            make = getattr(est, "linear_form", None)
+            form = make() if make is not None else None
+            if form is None:
+                return None
+            estimators.append(form)
+        p = len(self.positions)
+        K = self.gain
+        return state_feedback_form(
+            reference_gain=K[0], position_gains=K[:p], rate_gains=K[p:], estimators=estimators,
+            positions=self.positions,
+            zero_at_start=[name in self.zero_at_start for name in self.positions],
+            reference=padded(self.setpoint, n_samples), reference_signal="setpoint",
+            description=self.describe())
+
+    def linear_form_finished(self, zeros: dict[str, float]) -> None:
+        """Take the zeros a compiled run of :meth:`linear_form` took (for :meth:`describe`)."""
+        self.zeros = {name: float(zeros[name]) for name in self.zero_at_start}
 
     def describe(self) -> dict:
         """Provenance of the controller."""
