@@ -10,6 +10,12 @@ not in the rigs, so that a real unit gets exactly the protection the twin gets:
   the output to 0 V **from that very sample**, stops the run and keeps the data;
 * on any exception and on Ctrl-C the rig's context manager leaves the motor at
   0 V; Ctrl-C raises :class:`ExperimentInterrupted` carrying the partial run.
+
+A rig that offers ``run_compiled`` (the virtual twins, the linear-model rig) and a
+controller that offers ``linear_form`` run the whole experiment compiled
+(:mod:`flexlab.rigs.compiled`): the same :class:`~flexlab.runs.Run` -- signals, names,
+meta, stop reason, limits -- in a fraction of the time.  ``FLEXLAB_TWIN=python`` or a
+rig made with ``compiled=False`` keeps the step-by-step Python loop.
 """
 
 from __future__ import annotations
@@ -116,13 +122,17 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                 col = log[key] = [math.nan] * k
             col.append(val)
 
-    def finish() -> Run:
+    def finish(compiled_signals: dict[str, np.ndarray] | None = None) -> Run:
         length = len(times)
         signals = {k: np.asarray((v + [math.nan] * length)[:length]) for k, v in log.items()}
+        t = np.asarray(times)
+        if compiled_signals is not None:
+            signals = compiled_signals
+            t = np.arange(compiled_signals["voltage"].size) * dt
         info = {"experiment": experiment, "sample_time_s": dt, "duration_s": duration_s,
                 "rig": rig.provenance(), "stop_reason": stop_reason, **(meta or {})}
         info["lab"] = rig.lab
-        return Run(np.asarray(times), signals, info)
+        return Run(t, signals, info)
 
     # a real rig may run late: it says when each sample was read; the twins keep k * dt
     rig_clock = getattr(rig, "clock_s", None)
@@ -131,6 +141,10 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         return rig_clock() if rig_clock is not None else k * dt
 
     controller.reset()
+    compiled = _run_compiled(rig, controller, n, experiment, prepare_options, limits)
+    if compiled is not None:
+        signals, stop_reason = compiled
+        return finish(signals)
     with rig:
         rig.prepare(experiment, **dict(prepare_options or {}))
         try:
@@ -161,3 +175,56 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
             stop_reason = "interrupted by the user; output set to 0 V"
             raise ExperimentInterrupted(finish()) from None
     return finish()
+
+
+def linear_form_of(controller: Any, n_samples: int):
+    """The controller's linear form for ``n_samples``, or ``None``.
+
+    ``None`` also when a subclass redefines ``step()`` below the class that wrote
+    ``linear_form()`` (the form would not be what the subclass does).
+    """
+    make = getattr(controller, "linear_form", None)
+    if make is None:
+        return None
+    mro = type(controller).__mro__
+    owner_step = next((c for c in mro if "step" in c.__dict__), None)
+    owner_form = next((c for c in mro if "linear_form" in c.__dict__), None)
+    if owner_step is not owner_form:
+        return None
+    return make(n_samples)
+
+
+def _run_compiled(rig: Rig, controller: Controller, n: int, experiment: str,
+                  prepare_options: Mapping[str, Any] | None, limits: SafetyLimits
+                  ) -> tuple[dict[str, np.ndarray], str | None] | None:
+    """The experiment run compiled: ``(signals, stop_reason)``, or ``None`` to step it."""
+    runner = getattr(rig, "run_compiled", None)
+    if runner is None or getattr(rig, "clock_s", None) is not None:
+        return None
+    form = linear_form_of(controller, n)
+    if form is None or not set(form.positions) <= set(rig.sensor_names):
+        return None
+    with rig:
+        rig.prepare(experiment, **dict(prepare_options or {}))
+        result = runner(form, n, dict(limits.max_abs))
+        rig.write(0.0)
+    if result is None:
+        return None
+    names = tuple(rig.sensor_names)
+    signals = {name: result.readings[:, i] for i, name in enumerate(names)}
+    k, dt = result.stop_sample, rig.sample_time_s
+    if not (result.stop_kind == 1 and k == 0):  # a limit at the first sample: no step() ran
+        signals.update(result.signals)
+    signals["voltage"] = result.applied
+    stop_reason = None
+    if result.stop_kind == 1:
+        problem = limits.violation({nm: float(result.readings[k, i]) for i, nm in enumerate(names)})
+        stop_reason = f"stopped at t = {k * dt:.3f} s: {problem}; output set to 0 V"
+    elif result.stop_kind == 2:
+        demand = float(result.demand[k])
+        stop_reason = (f"stopped at t = {k * dt:.3f} s: the controller's output is not "
+                       f"finite ({demand}); output set to 0 V")
+    finished = getattr(controller, "linear_form_finished", None)
+    if finished is not None:
+        finished(result.zeros)
+    return signals, stop_reason

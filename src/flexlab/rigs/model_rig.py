@@ -32,8 +32,11 @@ class LinearModelRig:
         Initial state.
     """
 
+    #: Which compiled loop steps this rig (:mod:`flexlab.rigs.compiled`).
+    TWIN_KIND = "model"
+
     def __init__(self, model: LinearModel, *, lab: str, sample_time_s: float = 1e-3,
-                 max_voltage_V: float = 10.0, x0=None) -> None:
+                 max_voltage_V: float = 10.0, x0=None, compiled: bool = True) -> None:
         self.model = model
         self.lab = lab
         self.sample_time_s = sample_time_s
@@ -45,6 +48,8 @@ class LinearModelRig:
         self._x0 = np.zeros(model.n_states) if x0 is None else np.asarray(x0, dtype=float)
         self._x = self._x0.copy()
         self.voltage_V = 0.0
+        #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
+        self.compiled = bool(compiled)
 
     def __enter__(self) -> LinearModelRig:
         self.voltage_V = 0.0
@@ -75,6 +80,13 @@ class LinearModelRig:
     def wait(self) -> None:
         """Advance the model one sample."""
         self._x = self._Ad @ self._x + self._Bd * self.voltage_V
+
+    def run_compiled(self, form, n_samples: int, limits):
+        """Run the prepared experiment compiled with ``form`` in the loop (see
+        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
+        from flexlab.rigs.compiled import run_on_twin
+
+        return run_on_twin(self, form, n_samples, limits)
 
     def provenance(self) -> dict[str, Any]:
         """The rig is the design model."""

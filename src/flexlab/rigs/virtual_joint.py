@@ -236,12 +236,15 @@ class VirtualFlexibleJointRig:
 
     lab = ROTARY_FLEXIBLE_JOINT
     sensor_names = ("theta", "alpha")
+    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
+    TWIN_KIND = "joint"
     max_voltage_V = float(SRV02_IO["max_voltage_V"])
     #: Experiments the twin accepts (none takes options): the arm is free and at rest.
     EXPERIMENTS = ("closed_loop", "open_loop", "sine_sweep")
 
     def __init__(self, *, seed: int = 0, sample_time_s: float = 1e-3,
-                 true_parameters: JointTwinParameters | None = None) -> None:
+                 true_parameters: JointTwinParameters | None = None,
+                 compiled: bool = True) -> None:
         dt = float(sample_time_s)
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.01):
             raise ValueError(f"sample_time_s must lie in [1e-4, 0.01] s; got {sample_time_s!r}")
@@ -258,6 +261,8 @@ class VirtualFlexibleJointRig:
         self._h = dt / self._substeps
         self._rest = tp.rest_alpha
         self._step = 2.0 * math.pi / _ENCODER_COUNTS
+        #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
+        self.compiled = bool(compiled)
         self.experiment = "closed_loop"
         self._reset()
 
@@ -345,6 +350,13 @@ class VirtualFlexibleJointRig:
             ald += h * (b1 + 2 * b2 + 2 * b3 + b4) / 6.0
         self._x = [th, al, thd, ald]
         self._k += 1
+
+    def run_compiled(self, form, n_samples: int, limits):
+        """Run the prepared experiment compiled with ``form`` in the loop (see
+        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
+        from flexlab.rigs.compiled import run_on_twin
+
+        return run_on_twin(self, form, n_samples, limits)
 
     def provenance(self) -> dict[str, Any]:
         """Kind, seed, model settings and the true parameters of this unit."""

@@ -164,6 +164,8 @@ class VirtualLinearFlexibleJointRig:
 
     lab = LINEAR_FLEXIBLE_JOINT
     sensor_names = ("x_c", "x_2")
+    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
+    TWIN_KIND = "linear"
     max_voltage_V = float(IP02_IO["max_voltage_V"])
     EXPERIMENTS: dict[str, tuple[str, ...]] = {
         "closed_loop": ("disturbance_N", "disturbance_start_s", "disturbance_width_s"),
@@ -172,7 +174,8 @@ class VirtualLinearFlexibleJointRig:
     }
 
     def __init__(self, *, seed: int = 0, sample_time_s: float = 1e-3,
-                 true_parameters: LinearTwinParameters | None = None) -> None:
+                 true_parameters: LinearTwinParameters | None = None,
+                 compiled: bool = True) -> None:
         dt = float(sample_time_s)
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.01):
             raise ValueError(f"sample_time_s must lie in [1e-4, 0.01] s; got {sample_time_s!r}")
@@ -185,6 +188,8 @@ class VirtualLinearFlexibleJointRig:
         self.voltage_V = 0.0
         self.experiment: str | None = None
         self._options: dict[str, Any] = {}
+        #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
+        self.compiled = bool(compiled)
         self._build()
         self.prepare("closed_loop")
 
@@ -325,6 +330,13 @@ class VirtualLinearFlexibleJointRig:
                 return -applied, True
             return -math.copysign(coulomb, applied), False
         return -math.copysign(coulomb, speed), False
+
+    def run_compiled(self, form, n_samples: int, limits):
+        """Run the prepared experiment compiled with ``form`` in the loop (see
+        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
+        from flexlab.rigs.compiled import run_on_twin
+
+        return run_on_twin(self, form, n_samples, limits)
 
     @property
     def time_s(self) -> float:

@@ -272,6 +272,8 @@ class VirtualFlexibleLinkRig:
 
     lab = ROTARY_FLEXIBLE_LINK
     sensor_names = ("theta", "alpha")
+    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
+    TWIN_KIND = "link"
     max_voltage_V = float(SRV02_IO["max_voltage_V"])
     #: Experiments and the options each accepts.
     EXPERIMENTS: dict[str, tuple[str, ...]] = {
@@ -285,7 +287,8 @@ class VirtualFlexibleLinkRig:
     DEFAULT_TIP_DEFLECTION_DEG = {"tip": 10.0, "middle": 6.0, "base": 3.5}
 
     def __init__(self, *, seed: int = 0, sample_time_s: float = 1e-3, n_modes: int = 3,
-                 true_parameters: TwinParameters | None = None, noise: bool = True) -> None:
+                 true_parameters: TwinParameters | None = None, noise: bool = True,
+                 compiled: bool = True) -> None:
         if not _is_int(n_modes) or n_modes < 2:
             raise ValueError(f"n_modes must be an integer >= 2; got {n_modes!r}")
         dt = float(sample_time_s)
@@ -314,6 +317,9 @@ class VirtualFlexibleLinkRig:
         self._noise_rng = np.random.default_rng([self.seed, 0x6E6F6973])
         self._noise = np.zeros(0)
         self._noise_i = 0
+        self._noise_ahead: list[np.ndarray] = []  # blocks drawn for a compiled run, not yet used
+        #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
+        self.compiled = bool(compiled)
         self.experiment = "closed_loop"
         self._reset()
 
@@ -562,9 +568,45 @@ class VirtualFlexibleLinkRig:
     # --- sensors --------------------------------------------------------------------
     def _next_noise(self) -> float:
         if self._noise_i >= self._noise.size:
-            self._noise = self._noise_rng.standard_normal(4096)
+            self._noise = (self._noise_ahead.pop(0) if self._noise_ahead
+                           else self._noise_rng.standard_normal(4096))
             self._noise_i = 0
         return float(self._noise[self._noise_i])
+
+    def noise_values(self, reads: int, *, waits: int | None = None,
+                     use: bool = False) -> np.ndarray:
+        """The gauge noise of the next ``reads`` samples, each read once, as :meth:`read` draws it.
+
+        The values come from the unit's generator in the order the Python loop uses
+        them (blocks of 4096, one value per sample).  With ``use`` they are consumed as
+        ``reads`` readings and ``waits`` (default ``reads``) sample advances would
+        consume them; otherwise the stream is left where it was (blocks drawn ahead
+        are kept for later).  This is how a compiled run gets bit-identical noise.
+        """
+        waits = reads if waits is None else waits
+        buf, i, taken = self._noise, self._noise_i, 0
+        out = np.empty(reads)
+        k = 0
+        while k < reads:
+            if i >= buf.size:
+                if taken == len(self._noise_ahead):
+                    self._noise_ahead.append(self._noise_rng.standard_normal(4096))
+                buf, i = self._noise_ahead[taken], 0
+                taken += 1
+            c = min(buf.size - i, reads - k)
+            out[k:k + c] = buf[i:i + c]
+            k, i = k + c, i + c
+        if use:
+            self._noise, self._noise_i = buf, i - (reads - waits)
+            del self._noise_ahead[:taken]
+        return out
+
+    def run_compiled(self, form, n_samples: int, limits):
+        """Run the prepared experiment compiled with ``form`` in the loop (see
+        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
+        from flexlab.rigs.compiled import run_on_twin
+
+        return run_on_twin(self, form, n_samples, limits)
 
     def _measure(self) -> dict[str, float]:
         tp = self.true_parameters

@@ -115,6 +115,10 @@ class MetricWindows:
         object.__setattr__(out, "window_of_sample", out.sample_window())
         return out
 
+    def band_limits(self) -> np.ndarray:
+        """The absolute settling band of each window: ``band x |step size|``."""
+        return self.band * np.abs(self.final - self.initial)
+
     def sample_window(self) -> np.ndarray:
         """Window index of every sample (-1 outside all windows)."""
         if self.window_of_sample is not None:
@@ -412,10 +416,23 @@ def _metrics_numba(win: MetricWindows, warr, last, e0, e1, over, defl, volt, tai
                       "max_abs_voltage_V": volt}}
 
 
+def finish_metrics(win: MetricWindows, last, e0, e1, over, defl, volt, tail_sum, stop
+                   ) -> dict[str, np.ndarray]:
+    """The step metrics from the sums a compiled loop accumulated (shapes ``(W, P, G)``).
+
+    ``last`` is each window's last sample outside the band (-1: none), ``e0, e1`` the
+    error there and one sample later, ``over`` the largest signed excursion past the
+    target, ``defl`` and ``volt`` the largest ``|deflection|`` and ``|demand|``,
+    ``tail_sum`` the sum over the window's tail; ``stop (P, G)`` the sample a run was
+    stopped (-1: not).  Returns the :class:`BatchResult` metric fields and ``steps``.
+    """
+    return _metrics(win, last, e0, e1, over, defl, volt, tail_sum, stop)
+
+
 def _metrics(win: MetricWindows, last, e0, e1, over, defl, volt, tail_sum, stop):
     t = win.time
     size = (win.final - win.initial)[:, None, None]
-    lim = win.band * np.abs(size)
+    lim = win.band_limits()[:, None, None]
     end_last = (win.stop - 1)[:, None, None]
     safe = np.clip(last, 0, t.size - 2)
     with np.errstate(invalid="ignore", divide="ignore"):

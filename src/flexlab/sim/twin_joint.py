@@ -1,0 +1,192 @@
+"""The compiled twin of the rotary flexible joint, with a controller form in the loop.
+
+The same model as :class:`flexlab.rigs.virtual_joint.VirtualFlexibleJointRig`, operation
+for operation: two preloaded extension springs with the exact geometry (slack allowed),
+viscous and ``tanh``-smoothed Coulomb friction on the load gear and across the joint,
+classical Runge-Kutta over the substeps, two quantized encoders with their edge
+phases; the loop's clip, limits and stop rules as in
+:func:`flexlab.rigs.loop.run_experiment`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from flexlab.sim.form_kernels import (
+    form_advance,
+    form_demand,
+    form_signal,
+    form_start,
+    metrics_close,
+    metrics_update,
+)
+from flexlab.sim.jit import jit, prange
+
+__all__ = ["JointPlant", "joint_batch", "joint_run"]
+
+
+class JointPlant(NamedTuple):
+    """The arrays of ``V`` twin variants (leading axis) with one sample time."""
+
+    torque_per_volt: np.ndarray
+    servo_damping: np.ndarray
+    coulomb: np.ndarray
+    arm_coulomb: np.ndarray
+    inv_eps: np.ndarray
+    B: np.ndarray
+    Jeq: np.ndarray
+    Jarm: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    r: np.ndarray
+    d: np.ndarray
+    l0: np.ndarray
+    rest: np.ndarray
+    phase_theta: np.ndarray
+    phase_alpha: np.ndarray
+    substep_s: float
+    substeps: int
+    encoder_step: float
+
+
+@jit()
+def joint_spring_torque(P, v, alpha):  # pragma: no cover - compiled
+    """Torque of the two springs at deflection ``alpha`` (as ``spring_torque``)."""
+    r, d, l0 = P.r[v], P.d[v], P.l0[v]
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    tau = 0.0
+    for i in range(2):
+        k = P.k1[v] if i == 0 else P.k2[v]
+        side = 1.0 if i == 0 else -1.0
+        dx, dy = r * ca - r, r * sa - side * d
+        length = math.hypot(dx, dy)
+        stretch = length - l0
+        if stretch > 0.0:
+            tau -= k * stretch * (dx * (-r * sa) + dy * (r * ca)) / length
+    return tau
+
+
+@jit()
+def _derivative(P, v, th_d, al, al_d, tau_v):  # pragma: no cover - compiled
+    inv_eps = P.inv_eps[v]
+    q1 = (tau_v - P.servo_damping[v] * th_d - P.coulomb[v] * math.tanh(th_d * inv_eps))
+    q2 = (joint_spring_torque(P, v, al) - P.B[v] * al_d
+          - P.arm_coulomb[v] * math.tanh(al_d * inv_eps))
+    jeq = P.Jeq[v]
+    return (q1 - q2) / jeq, -q1 / jeq + q2 * (1.0 / jeq + 1.0 / P.Jarm[v])
+
+
+@jit()
+def joint_advance(P, v, x, applied):  # pragma: no cover - compiled
+    """One sample of RK4 substeps with ``applied`` volts held."""
+    tau_v = P.torque_per_volt[v] * applied
+    th, al, thd, ald = x[0], x[1], x[2], x[3]
+    if not np.isfinite(tau_v):
+        for i in range(4):
+            x[i] = np.nan
+        return
+    h = P.substep_s
+    for _ in range(P.substeps):
+        a1, b1 = _derivative(P, v, thd, al, ald, tau_v)
+        a2, b2 = _derivative(P, v, thd + 0.5 * h * a1, al + 0.5 * h * ald, ald + 0.5 * h * b1,
+                             tau_v)
+        a3, b3 = _derivative(P, v, thd + 0.5 * h * a2, al + 0.5 * h * (ald + 0.5 * h * b1),
+                             ald + 0.5 * h * b2, tau_v)
+        a4, b4 = _derivative(P, v, thd + h * a3, al + h * (ald + 0.5 * h * b2), ald + h * b3,
+                             tau_v)
+        th += h * (thd + h * (a1 + a2 + a3) / 6.0)
+        al += h * (ald + h * (b1 + b2 + b3) / 6.0)
+        thd += h * (a1 + 2 * a2 + 2 * a3 + a4) / 6.0
+        ald += h * (b1 + 2 * b2 + 2 * b3 + b4) / 6.0
+    x[0], x[1], x[2], x[3] = th, al, thd, ald
+
+
+@jit()
+def joint_sense(P, v, x, out):  # pragma: no cover - compiled
+    """Both encoder readings of state ``x`` (``alpha`` from rest) into ``out[0:2]``."""
+    th, al = x[0], x[1] - P.rest[v]
+    if not (np.isfinite(th) and np.isfinite(al)):
+        out[0] = np.nan
+        out[1] = np.nan
+        return
+    q = P.encoder_step
+    out[0] = np.floor(th / q + P.phase_theta[v]) * q
+    out[1] = np.floor(al / q + P.phase_alpha[v]) * q
+
+
+@jit()
+def _joint_one(P, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout, run, res
+               ):  # pragma: no cover - compiled
+    p, m, ns = F.pos.shape[0], F.A.shape[1], F.Sz.shape[1]
+    ny = 2
+    yr = np.empty(ny)
+    y = np.empty(p)
+    zero = np.zeros(p)
+    z = np.empty(m)
+    zn = np.empty(m)
+    acc = np.zeros(7)
+    state = np.full(1, -1, dtype=np.int64)
+    done, stop, kind = n, -1, 0
+    for k in range(n):
+        joint_sense(P, v, x, yr)
+        bad = False
+        for i in range(ny):
+            if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
+                bad = True
+        if rec:
+            for i in range(ny):
+                rec_y[k, i] = yr[i]
+        if bad:
+            done, stop, kind = k + 1, k, 1
+            if rec:
+                rec_a[k] = 0.0
+                rec_u[k] = np.nan
+                for s in range(ns):
+                    rec_s[k, s] = np.nan
+            break
+        for i in range(p):
+            if k == 0 and F.zero[i]:
+                zero[i] = yr[F.pos[i]]
+            y[i] = yr[F.pos[i]] - zero[i]
+        if k == 0:
+            form_start(F, c, y, z)
+        u = form_demand(F, c, k, z, y)
+        ok = np.isfinite(u)
+        ap = min(max(u, -limit[ny]), limit[ny]) if ok else 0.0
+        if rec:
+            rec_u[k] = u
+            rec_a[k] = ap
+            for s in range(ns):
+                rec_s[k, s] = form_signal(F, c, s, k, z, y)
+        if not ok:
+            done, stop, kind = k + 1, k, 2
+            break
+        if M.win.shape[0] > 0:
+            metrics_update(M, acc, state, k, yr, u, mout, run)
+        form_advance(F, c, k, z, y, ap, zn)
+        joint_advance(P, v, x, ap)
+    metrics_close(acc, state, mout, run)
+    res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
+
+
+@jit()
+def joint_run(P, F, M, x, n, limit, rec_y, rec_u, rec_a, rec_s, mout, res
+              ):  # pragma: no cover - compiled
+    """One recorded experiment (variant 0, controller 0); see :func:`twin_link.link_run`."""
+    _joint_one(P, F, M, 0, 0, x, n, limit, True, rec_y, rec_u, rec_a, rec_s, mout, 0, res)
+
+
+@jit(parallel=True)
+def joint_batch(P, F, M, x0, variant, controller, n, limit, mout, res
+                ):  # pragma: no cover - compiled
+    """Runs (``variant[r]``, ``controller[r]``) on the cores, metrics only."""
+    dummy2 = np.zeros((1, 2))
+    dummy1 = np.zeros(1)
+    for r in prange(variant.shape[0]):
+        v = variant[r]
+        x = x0[v].copy()
+        _joint_one(P, F, M, v, controller[r], x, n, limit, False, dummy2, dummy1, dummy1,
+                   dummy2, mout, r, res)

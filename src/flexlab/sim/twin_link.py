@@ -1,0 +1,250 @@
+"""The compiled twin of the rotary flexible link, with a controller form in the loop.
+
+The same model as :class:`flexlab.rigs.virtual_link.VirtualFlexibleLinkRig`, step for
+step: the hub and the assumed link modes propagated exactly over substeps with the
+Coulomb torque (``tanh``-smoothed) held per substep, the hub held for a free
+oscillation (bent by hand along a cosine ramp, then released), the encoder
+quantization with its edge phase, the gauge's calibration weights, gain error,
+offset, white noise (drawn by the Python twin from its own generator, in its order)
+and 16-bit ADC; the loop's clip, limits and stop rules as in
+:func:`flexlab.rigs.loop.run_experiment`.
+
+:func:`link_run` runs one experiment and records it; :func:`link_batch` runs many
+(twin variant, controller) pairs on both cores and accumulates the step metrics of a
+tracking run instead of recording.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from flexlab.sim.form_kernels import (
+    form_advance,
+    form_demand,
+    form_signal,
+    form_start,
+    metrics_close,
+    metrics_update,
+)
+from flexlab.sim.jit import jit, prange
+
+__all__ = ["LinkExperiment", "LinkPlant", "link_batch", "link_run"]
+
+
+class LinkPlant(NamedTuple):
+    """The arrays of ``V`` twin variants (leading axis) of one size and sample time."""
+
+    S: np.ndarray  # (V, nx + Ns, nx): free response and substep hub speeds
+    G: np.ndarray  # (V, nx, Ns): effect of each substep's torque
+    gsum: np.ndarray  # (V, nx)
+    e: np.ndarray  # (V, Ns): speed response to a substep's torque, by lag
+    torque_per_volt: np.ndarray  # (V,)
+    coulomb: np.ndarray  # (V,)
+    inv_eps: np.ndarray  # (V,)
+    gauge_weights: np.ndarray  # (V, n)
+    gauge_gain: np.ndarray  # (V,)
+    gauge_offset: np.ndarray  # (V,)
+    gauge_noise_V: np.ndarray  # (V,)
+    encoder_phase: np.ndarray  # (V,)
+    Ad_clamped: np.ndarray  # (V, nx, nx)
+    eta_release: np.ndarray  # (V, n): the hand-held shape at release
+    encoder_step: float
+    adc_lsb: float
+    adc_codes: float
+    adc_range_V: float
+    gauge_rad_per_V: float
+
+
+class LinkExperiment(NamedTuple):
+    """What ``prepare`` set up: the hub held (free oscillation) and its timing, the noise."""
+
+    clamped: bool
+    release_sample: int
+    ramp_time_s: float
+    sample_time_s: float
+    noise: bool
+    first_sample: int  # the rig's sample counter at the start (0 after prepare)
+
+
+@jit()
+def _ramp(t, duration):  # pragma: no cover - compiled
+    if duration <= 0.0 or t >= duration:
+        return 1.0, 0.0
+    if t <= 0.0:
+        return 0.0, 0.0
+    arg = math.pi * t / duration
+    return 0.5 * (1.0 - math.cos(arg)), 0.5 * math.pi / duration * math.sin(arg)
+
+
+@jit()
+def link_sense(P, v, x, noise_value, noise_on, out):  # pragma: no cover - compiled
+    """Encoder and gauge readings of state ``x`` into ``out[0:2]``."""
+    n = P.gauge_weights.shape[1]
+    theta = x[0]
+    alpha = 0.0
+    for i in range(n):
+        alpha += P.gauge_weights[v, i] * x[1 + i]
+    if not (np.isfinite(theta) and np.isfinite(alpha)):
+        out[0] = np.nan
+        out[1] = np.nan
+        return
+    q = P.encoder_step
+    counts = np.floor(theta / q + P.encoder_phase[v])
+    volts = (P.gauge_gain[v] * alpha + P.gauge_offset[v]) / P.gauge_rad_per_V
+    if noise_on:
+        volts += P.gauge_noise_V[v] * noise_value
+    code = min(max(np.rint((volts + P.adc_range_V) / P.adc_lsb), 0.0), P.adc_codes)
+    out[0] = counts * q
+    out[1] = (code * P.adc_lsb - P.adc_range_V) * P.gauge_rad_per_V
+
+
+@jit()
+def link_hold(P, v, E, k, x):  # pragma: no cover - compiled
+    """The hand-held shape at sample ``k`` (before the release)."""
+    s, sdot = _ramp(k * E.sample_time_s, E.ramp_time_s)
+    n = P.eta_release.shape[1]
+    nq = n + 1
+    for i in range(x.shape[0]):
+        x[i] = 0.0
+    for i in range(n):
+        x[1 + i] = s * P.eta_release[v, i]
+        x[nq + 1 + i] = sdot * P.eta_release[v, i]
+
+
+@jit()
+def link_advance(P, v, E, k_next, x, applied, work, torques):  # pragma: no cover - compiled
+    """One sample with ``applied`` volts held; ``k_next`` is the sample reached."""
+    nx = x.shape[0]
+    if E.clamped:
+        if k_next <= E.release_sample:
+            link_hold(P, v, E, k_next, x)
+            return
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += P.Ad_clamped[v, i, j] * x[j]
+            work[i] = acc
+        for i in range(nx):
+            x[i] = work[i]
+        return
+    tau_v = P.torque_per_volt[v] * applied
+    tc = P.coulomb[v]
+    if tc == 0.0:
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += P.S[v, i, j] * x[j]
+            work[i] = acc + P.gsum[v, i] * tau_v
+        for i in range(nx):
+            x[i] = work[i]
+        return
+    ns = P.e.shape[1]
+    for i in range(nx + ns):
+        acc = 0.0
+        for j in range(nx):
+            acc += P.S[v, i, j] * x[j]
+        work[i] = acc
+    inv_eps = P.inv_eps[v]
+    for j in range(ns):
+        acc = 0.0
+        for i in range(j):
+            acc += P.e[v, j - 1 - i] * torques[i]
+        speed = work[nx + j] + acc
+        torques[j] = tau_v - tc * math.tanh(speed * inv_eps)
+    for i in range(nx):
+        acc = 0.0
+        for j in range(ns):
+            acc += P.G[v, i, j] * torques[j]
+        x[i] = work[i] + acc
+
+
+@jit()
+def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a, rec_s,
+              mout, run, res):  # pragma: no cover - compiled
+    # one experiment: read, check, control, clip, record, advance (run_experiment's order)
+    p, m, ns = F.pos.shape[0], F.A.shape[1], F.Sz.shape[1]
+    ny = 2
+    yr = np.empty(ny)
+    y = np.empty(p)
+    zero = np.zeros(p)
+    z = np.empty(m)
+    zn = np.empty(m)
+    work = np.empty(x.shape[0] + P.e.shape[1])
+    torques = np.empty(P.e.shape[1])
+    acc = np.zeros(7)
+    state = np.full(1, -1, dtype=np.int64)
+    done, stop, kind = n, -1, 0
+    for k in range(n):
+        link_sense(P, v, x, noise[nr, k], E.noise, yr)
+        bad = False
+        for i in range(ny):
+            if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
+                bad = True
+        if rec:
+            for i in range(ny):
+                rec_y[k, i] = yr[i]
+        if bad:
+            done, stop, kind = k + 1, k, 1
+            if rec:
+                rec_a[k] = 0.0
+                rec_u[k] = np.nan
+                for s in range(ns):
+                    rec_s[k, s] = np.nan
+            break
+        for i in range(p):
+            if k == 0 and F.zero[i]:
+                zero[i] = yr[F.pos[i]]
+            y[i] = yr[F.pos[i]] - zero[i]
+        if k == 0:
+            form_start(F, c, y, z)
+        u = form_demand(F, c, k, z, y)
+        ok = np.isfinite(u)
+        ap = min(max(u, -limit[ny]), limit[ny]) if ok else 0.0
+        if rec:
+            rec_u[k] = u
+            rec_a[k] = ap
+            for s in range(ns):
+                rec_s[k, s] = form_signal(F, c, s, k, z, y)
+        if not ok:
+            done, stop, kind = k + 1, k, 2
+            break
+        if M.win.shape[0] > 0:
+            metrics_update(M, acc, state, k, yr, u, mout, run)
+        form_advance(F, c, k, z, y, ap, zn)
+        link_advance(P, v, E, E.first_sample + k + 1, x, ap, work, torques)
+    metrics_close(acc, state, mout, run)
+    res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
+
+
+@jit()
+def link_run(P, E, F, M, x, noise, n, limit, rec_y, rec_u, rec_a, rec_s, mout, res
+             ):  # pragma: no cover - compiled
+    """One recorded experiment of variant 0 with controller 0; ``x`` is updated in place.
+
+    ``limit`` holds the two readings' limits and, last, the voltage clip; ``res[0]``
+    receives ``(samples run, stop sample or -1, stop kind)`` (1: a reading broke a
+    limit or was not finite, 2: the demand was not finite).
+    """
+    _link_one(P, E, F, M, 0, 0, x, noise, 0, n, limit, True, rec_y, rec_u, rec_a, rec_s,
+              mout, 0, res)
+
+
+@jit(parallel=True)
+def link_batch(P, E, F, M, x0, noise, variant, controller, n, limit, mout, res
+               ):  # pragma: no cover - compiled
+    """Runs ``r`` = (``variant[r]``, ``controller[r]``) from ``x0[variant[r]]`` on the cores.
+
+    ``noise`` is ``(V, n)`` (one row per variant) or ``(1, n)``; metrics go to
+    ``mout (7, W, R)`` and ``res (R, 3)`` as in :func:`link_run`.
+    """
+    dummy2 = np.zeros((1, 2))
+    dummy1 = np.zeros(1)
+    for r in prange(variant.shape[0]):
+        v = variant[r]
+        x = x0[v].copy()
+        nr = v if noise.shape[0] > 1 else 0
+        _link_one(P, E, F, M, v, controller[r], x, noise, nr, n, limit, False, dummy2,
+                  dummy1, dummy1, dummy2, mout, r, res)
