@@ -12,8 +12,10 @@ from flexlab.linear import LinearModel
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.signals import SquareWave
+from flexlab.sim import engine as engine_module
 from flexlab.sim import kernels
 from flexlab.sim.engine import ClosedLoopEngine, MetricWindows, tracking_engine
+from flexlab.sim.jit import CompileFailed
 
 KERNELS = [False] + ([True] if kernels.HAVE_NUMBA else [])
 POS = ("theta", "alpha")
@@ -191,5 +193,47 @@ def test_without_numba_the_numpy_kernel_runs(link, monkeypatch):
     res = engine.run(gain, setpoint=sp, windows=win)
     assert res.kernel == "numpy"
     with pytest.raises(RuntimeError, match="numba is not available"):
-        monkeypatch.setattr(kernels, "_kernel_numba", None)
         kernels.kernel(True)
+
+
+def test_a_kernel_that_cannot_compile_falls_back_for_that_call_only(link, monkeypatch):
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    config, model, gain = link
+    setup = config.tracking_setup()
+    engine, sp, win = _engine(model, setup, config)
+    real, failed = engine_module.call_compiled, []
+
+    def fails_once(fn, *args, key=None):
+        if not failed:
+            failed.append(key)
+            raise CompileFailed("numba could not compile it here")
+        return real(fn, *args, key=key)
+
+    monkeypatch.setattr(engine_module, "call_compiled", fails_once)
+    a = engine.run(gain, setpoint=sp, windows=win)
+    b = engine.run(gain, setpoint=sp, windows=win)
+    assert a.kernel == "numpy (numba failed to compile)" and b.kernel.startswith("numba")
+    assert kernels.HAVE_NUMBA  # nothing was switched off
+    for key, v in a.spec_values().items():
+        assert b.spec_values()[key][0, 0] == pytest.approx(v[0, 0], abs=1e-9), key
+
+
+@pytest.mark.parametrize("use_numba", KERNELS)
+def test_the_level_band_rule_settles_against_the_commanded_level(link, use_numba):
+    config, model, gain = link
+    setup = config.tracking_setup()
+    engine, sp, _ = _engine(model, setup, config)
+    t = np.arange(sp.size) * 1e-3
+    steps = setup.setpoint.steps(setup.duration_s)
+    step_rule = MetricWindows.from_steps(t, steps, band=0.04)
+    level = MetricWindows.from_steps(t, steps, band=0.04, band_rule="level")
+    # 0 -> 30 deg first (both rules agree), then +-30 deg steps of 60 deg: half the band
+    np.testing.assert_allclose(level.band_abs[0], step_rule.band_abs[0])
+    np.testing.assert_allclose(level.band_abs[1:], 0.5 * step_rule.band_abs[1:])
+    np.testing.assert_allclose(np.degrees(level.band_abs), 1.2)
+    a = engine.run(gain, setpoint=sp, windows=step_rule, use_numba=use_numba)
+    b = engine.run(gain, setpoint=sp, windows=level, use_numba=use_numba)
+    assert b.settling_time_s[0, 0] > a.settling_time_s[0, 0]  # a narrower band settles later
+    with pytest.raises(ValueError, match="band_rule must be one of step, level"):
+        MetricWindows.from_steps(t, steps, band=0.04, band_rule="workbook")

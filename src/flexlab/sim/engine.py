@@ -32,11 +32,17 @@ from scipy.linalg import expm
 
 from flexlab.errors import DesignError
 from flexlab.linear import LinearModel
-from flexlab.sim import kernels
+from flexlab.sim import kernels, kernels42
+from flexlab.sim.jit import FIRST_CALL_S as jit_first_call_s
+from flexlab.sim.jit import CompileFailed, call_compiled
 from flexlab.units import DEG_PER_RAD
 
-#: Seconds the first numba call of this process took (compilation or cache load).
-FIRST_CALL_S: dict[str, float] = {}
+#: Seconds the first numba call of each kernel took in this process (compilation or cache
+#: load); NaN for a kernel that could not be compiled.
+FIRST_CALL_S = jit_first_call_s
+
+#: The rules for the absolute settling band of a step (see :class:`MetricWindows`).
+BAND_RULES = ("step", "level")
 
 
 def discretize_batch(models: Sequence[LinearModel], sample_time_s: float
@@ -65,7 +71,10 @@ class MetricWindows:
     """The steps a tracking run is measured on, as sample ranges.
 
     The same choice as :func:`~flexlab.analysis.step_metrics.tracking_metrics`: only
-    complete steps; the first listed but not counted when ``skip_first``.
+    complete steps; the first listed but not counted when ``skip_first``.  Each window
+    has an absolute settling band ``band_abs`` chosen by ``band_rule``: ``"step"``,
+    ``band x |step size|`` (flexlab 0.1.0's rule), or ``"level"``, ``band x |commanded
+    level of that step|`` (the workbooks' rule: 4 % of 20 deg is +-0.8 deg).
     """
 
     time: np.ndarray
@@ -78,13 +87,31 @@ class MetricWindows:
     band: float
     counted: np.ndarray  # bool per window
     window_of_sample: np.ndarray | None = None  # filled by from_steps
+    band_rule: str = "step"
+    band_abs: np.ndarray | None = None  # filled by from_steps
 
     @classmethod
-    def from_steps(cls, time_s, steps, *, band: float = 0.02,
-                   skip_first: bool = True) -> MetricWindows:
-        """Windows of ``steps`` (``Step`` objects) over the sample instants ``time_s``."""
+    def from_steps(cls, time_s, steps, *, band: float = 0.02, skip_first: bool = True,
+                   band_rule: str = "step") -> MetricWindows:
+        """Windows of ``steps`` (``Step`` objects) over the sample instants ``time_s``.
+
+        Examples
+        --------
+        >>> from flexlab.signals import SquareWave
+        >>> import numpy as np
+        >>> t = np.arange(6000) * 1e-3
+        >>> steps = SquareWave(amplitude=np.radians(20), frequency_Hz=0.33).steps(6.0)
+        >>> w = MetricWindows.from_steps(t, steps, band=0.04, band_rule="level")
+        >>> round(float(np.degrees(w.band_abs[1])), 3), w.band_rule
+        (0.8, 'level')
+        >>> round(float(np.degrees(MetricWindows.from_steps(t, steps, band=0.04).band_abs[1])), 3)
+        1.6
+        """
         if not 0 < band < 1:
             raise ValueError(f"settling band must be a fraction in (0, 1), e.g. 0.02; got {band}")
+        if band_rule not in BAND_RULES:
+            raise ValueError(f"band_rule must be one of {', '.join(BAND_RULES)}; got "
+                             f"{band_rule!r}")
         t = np.asarray(time_s, dtype=float)
         dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
         lengths = [b.time_s - a.time_s for a, b in zip(steps[:-1], steps[1:], strict=True)]
@@ -111,13 +138,17 @@ class MetricWindows:
             counted[0] = False
         out = cls(t, np.array(cols[0]), np.array(cols[1]), np.array(cols[2]),
                   np.array(cols[3], float), np.array(cols[4], float), np.array(cols[5], float),
-                  band, counted)
+                  band, counted, band_rule=band_rule)
         object.__setattr__(out, "window_of_sample", out.sample_window())
+        object.__setattr__(out, "band_abs", out.band_limits())
         return out
 
     def band_limits(self) -> np.ndarray:
-        """The absolute settling band of each window: ``band x |step size|``."""
-        return self.band * np.abs(self.final - self.initial)
+        """The absolute settling band of each window (by :attr:`band_rule`)."""
+        if self.band_abs is not None:
+            return self.band_abs
+        ref = self.final if self.band_rule == "level" else self.final - self.initial
+        return self.band * np.abs(ref)
 
     def sample_window(self) -> np.ndarray:
         """Window index of every sample (-1 outside all windows)."""
@@ -305,49 +336,44 @@ class ClosedLoopEngine:
                     np.ascontiguousarray(windows.step_time, dtype=float),
                     np.ascontiguousarray(windows.initial, dtype=float),
                     np.ascontiguousarray(windows.counted, dtype=np.bool_),
-                    np.ascontiguousarray(windows.time, dtype=float))
+                    np.ascontiguousarray(windows.time, dtype=float),
+                    np.ascontiguousarray(windows.band_limits(), dtype=float))
             self._window_cache = (windows, warr)
         win_of, tail, final, size = warr[:4]
         # the gains are the last (contiguous) axis of every batch array
         Ad, Bd, Cp = self._plant_arrays
         x0 = np.empty((P, n, G))
         x0[...] = self.x0[None, :, None]
-        gain = np.ascontiguousarray(K.T)
         ki = np.empty(G)
         ki[...] = np.asarray(integral_gain, float)
         W = windows.start.size
-        out_last = np.empty((W, P, G), dtype=np.int64)
         acc = np.empty((6, W, P, G))
-        out_e0, out_e1, out_over, out_defl, out_volt, out_tail = acc
-        stop = np.empty((P, G), dtype=np.int64)  # all outputs are set by the kernels
+        out = kernels.EngineOutputs(np.empty((W, P, G), dtype=np.int64), *acc,
+                                    np.empty((P, G), dtype=np.int64))
         if record:
-            rec_u = np.zeros((N, P, G))
-            rec_pos = np.zeros((N, P, p, G))
-            rec_vel = np.zeros((N, P, p, G))
-            rec_x = np.zeros((N, P, n, G))
+            rec = kernels.EngineRecord(True, np.zeros((N, P, p, G)), np.zeros((N, P, p, G)),
+                                       np.zeros((N, P, G)), np.zeros((N, P, n, G)))
         else:  # placeholders the kernels do not touch
-            rec_pos, rec_vel, rec_u, rec_x = self._no_record
-        args = (Ad, Bd, Cp, x0, gain, ki, self.zero_mask, self.fa, self.fb, self.limit, sp,
-                self.vmax, self.dt, win_of, tail, final, size,
-                float(windows.band), int(self.defl_index), bool(record),
-                out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop,
-                rec_pos, rec_vel, rec_u, rec_x)
+            rec = kernels.EngineRecord(False, self._no_record[0], self._no_record[1],
+                                       self._no_record[2], self._no_record[3])
+        args = (kernels.EnginePlant(Ad, Bd, Cp, x0),
+                kernels.EngineControl(np.ascontiguousarray(K.T), ki, self.zero_mask, self.fa,
+                                      self.fb, self.limit, sp, self.vmax, self.dt),
+                kernels.EngineWindows(win_of, tail, final, size, warr[9], int(self.defl_index)),
+                out, rec)
         start = time.perf_counter()
         name = _run_kernel(args, use_numba, G, self._shape)
         elapsed = time.perf_counter() - start
+        stop = out.stop
         res = None
-        if name.startswith("numba") and kernels._finish_numba is not None:
+        if name.startswith("numba"):
             try:
-                res = _metrics_numba(windows, warr, out_last, out_e0, out_e1, out_over,
-                                     out_defl, out_volt, out_tail, stop)
-            except Exception:  # noqa: BLE001  (cannot compile here: the numpy metrics)
-                if "finish" in FIRST_CALL_S:
-                    raise
-                kernels._finish_numba = None
-            FIRST_CALL_S.setdefault("finish", 0.0)
+                res = _metrics_numba(windows, warr, *out)
+            except CompileFailed:  # this call only: the numpy metrics
+                res = None
         if res is None:
-            res = _metrics(windows, out_last, out_e0, out_e1, out_over, out_defl, out_volt,
-                           out_tail, stop)
+            res = _metrics(windows, *out)
+        rec_pos, rec_vel, rec_u, rec_x = rec.pos, rec.vel, rec.u, rec.x
         traj = {}
         if record:
             stopped = (stop[None] >= 0) & (np.arange(N)[:, None, None] >= stop[None])
@@ -362,7 +388,7 @@ class ClosedLoopEngine:
 
 
 def _run_kernel(args, use_numba: bool | None, n_gains: int, shape=None) -> str:
-    """Run the numba kernel (falling back to numpy if it cannot compile) or the numpy one."""
+    """Run a compiled kernel (the numpy one for this call if it cannot compile) or numpy's."""
     if use_numba is None:
         use_numba = kernels.HAVE_NUMBA
     if use_numba:
@@ -370,44 +396,25 @@ def _run_kernel(args, use_numba: bool | None, n_gains: int, shape=None) -> str:
         key = "numba" if n_gains >= kernels.SCALAR_BELOW else "numba-scalar"
         if shape is not None:
             key += " (4x2)"
-        first = key not in FIRST_CALL_S
-        t0 = time.perf_counter()
         try:
-            fn(*args)
-        except Exception:  # noqa: BLE001  (a numba that cannot compile here: use numpy)
-            if not first:
-                raise
-            kernels.HAVE_NUMBA = False
-            FIRST_CALL_S[key] = float("nan")
-            _reset_outputs(args)
-            kernels.kernel(False)(*args)
+            call_compiled(fn, *args, key=key)
+        except CompileFailed:  # this call runs numpy; the next one tries numba again
+            kernels.kernel_numpy(*args)
             return "numpy (numba failed to compile)"
-        if first:
-            FIRST_CALL_S[key] = time.perf_counter() - t0
         return key
-    _reset_outputs(args)
-    kernels.kernel(False)(*args)
+    kernels.kernel_numpy(*args)
     return "numpy"
-
-
-def _reset_outputs(args) -> None:
-    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = args[20:28]
-    out_last[:] = -1
-    out_over[:] = -np.inf
-    stop[:] = -1
-    for a in (out_e0, out_e1, out_defl, out_volt, out_tail):
-        a[:] = 0.0
 
 
 def _metrics_numba(win: MetricWindows, warr, last, e0, e1, over, defl, volt, tail_sum, stop):
     """:func:`_metrics` in one compiled pass (the same numbers)."""
-    win_of, tail, final, size, wstop, step_time, initial, counted, t = warr
+    win_of, tail, final, size, wstop, step_time, initial, counted, t, band_abs = warr
     shape = last.shape
     settle, po, sse = np.empty((3, *shape))
     agg = np.empty((5, *shape[1:]))
-    kernels._finish_numba(t, step_time, initial, final, wstop, tail, counted,
-                          float(win.band), last, e0, e1, over, defl, volt, tail_sum, stop,
-                          settle, po, sse, agg)
+    call_compiled(kernels42.finish_metrics, t, step_time, initial, final, wstop, tail, counted,
+                  band_abs, last, e0, e1, over, defl, volt, tail_sum, stop, settle, po, sse, agg,
+                  key="finish")
     return {"settling_time_s": agg[0], "overshoot_percent": agg[1],
             "steady_state_error": agg[2], "max_abs_deflection": agg[3],
             "max_abs_voltage_V": agg[4],
@@ -476,5 +483,6 @@ def tracking_engine(models, setup, *, positions: Sequence[str], sample_time_s: f
                               zero_at_start=zero_at_start, max_voltage_V=max_voltage_V,
                               limits=dict(setup.limits.max_abs), deflection=setup.deflection)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
-                                       band=setup.settling_band)
+                                       band=setup.settling_band,
+                                       band_rule=getattr(setup, "band_rule", "step"))
     return engine, setup.setpoint(t), windows

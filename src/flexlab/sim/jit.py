@@ -9,7 +9,7 @@ caller runs its fallback without switching numba off for everything else.
 
 Examples
 --------
->>> @jit()
+>>> @jit(cache=False)
 ... def add(a, b):
 ...     return a + b
 >>> call_compiled(add, 1.0, 2.0)
@@ -45,16 +45,16 @@ class CompileFailed(RuntimeError):
     """A compiled function could not be compiled (or run) on this machine."""
 
 
-def jit(*, parallel: bool = False, inline: bool = False, fastmath: Any = False
-        ) -> Callable[[Callable], Callable]:
-    """``numba.njit`` with the project's options (cached, no GIL, numpy error model).
+def jit(*, parallel: bool = False, inline: bool = False, fastmath: Any = False,
+        cache: bool = True) -> Callable[[Callable], Callable]:
+    """``numba.njit`` with the project's options (cached on disk, no GIL, numpy errors).
 
     Without numba, the function is returned unchanged.
     """
     def wrap(fn: Callable) -> Callable:
         if numba is None:
             return fn
-        opts: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
+        opts: dict[str, Any] = {"cache": cache, "nogil": True, "error_model": "numpy"}
         if parallel:
             opts["parallel"] = True
         if inline:

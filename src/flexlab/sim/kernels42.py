@@ -3,20 +3,21 @@
 Both rotary labs have this shape.  The filters, the zeroing and the gain are folded
 into one recursion for the demand ``u``, so a sample costs one multiply-add chain; the
 batch kernel keeps every per-run value of a block in one flat array so that LLVM
-vectorizes the loop over the gains.  ``_finish_py`` reduces the accumulated sums to the
-step metrics.  These are plain Python functions: :mod:`flexlab.sim.kernels` compiles
-them with numba (and the numpy fallback there needs none of them).
+vectorizes the loop over the gains.  :func:`finish_metrics` reduces the accumulated sums
+to the step metrics.  The arguments are the named tuples of :mod:`flexlab.sim.kernels`;
+every function is compiled where it is defined.  They contract multiplies and adds into
+FMAs (``fastmath={"contract"}``); the trajectories stay within ~1e-14 of the reference
+loop's.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-try:  # numba's parallel range when numba is there (the kernels run only compiled then)
-    from numba import prange as _prange
-except Exception:  # noqa: BLE001
-    _prange = range
+from flexlab.sim.jit import jit, prange
 
+
+@jit(inline=True)
 def _coeffs42(A, Bv, C, k0, k1, k2, k3, kig, fa0, fa1, fb0, fb1, dt):  # pragma: no cover
     # the loop folded into one linear update (n = 4 states, p = 2 positions).  With
     # r = C x the raw readings, rp the previous ones and v the previous velocities,
@@ -47,10 +48,14 @@ def _coeffs42(A, Bv, C, k0, k1, k2, k3, kig, fa0, fa1, fb0, fb1, dt):  # pragma:
             lv0 * fa0, lv1 * fa1, lb)
 
 
-def _kernel42_scalar_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt,
-                        win, tail, final, size, band, defl, record,
-                        out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop,
-                        rec_pos, rec_vel, rec_u, rec_x):  # pragma: no cover - compiled by numba
+@jit(fastmath={"contract"})
+def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
+    """Run-major, ``n = 4`` and ``p = 2`` unrolled, the folded update of ``_coeffs42``."""
+    Ad, Bd, Cp, x0 = Pl
+    gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt = Ct
+    win, tail, final, size, band_abs, defl = Wn
+    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
+    record, rec_pos, rec_vel, rec_u, rec_x = Rec
     # run-major, n = 4 and p = 2 unrolled into locals, the folded update (see _coeffs42);
     # the positions are the first two states (C = [I 0], checked by the engine)
     n_plants, ng, nk = Ad.shape[0], gain.shape[1], setpoint.shape[0]
@@ -126,7 +131,7 @@ def _kernel42_scalar_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setp
                     m_over, m_defl, m_volt, m_tail = -inf, 0.0, 0.0, 0.0
                     if w >= 0:
                         fin = final[w]
-                        lim = band * abs(size[w])
+                        lim = band_abs[w]
                         sgn = 1.0 if size[w] > 0 else -1.0
                         t0w = tail[w]
                 # outside a window the sums run too; they are reset before the next one
@@ -169,10 +174,14 @@ def _kernel42_scalar_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setp
 BLOCK42 = 128
 
 
-def _kernel42_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt,
-                 win, tail, final, size, band, defl, record,
-                 out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop,
-                 rec_pos, rec_vel, rec_u, rec_x):  # pragma: no cover - compiled by numba
+@jit(parallel=True, fastmath={"contract"})
+def kernel42_batch(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
+    """Time-major over blocks of gains on the cores, the folded update of ``_coeffs42``."""
+    Ad, Bd, Cp, x0 = Pl
+    gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt = Ct
+    win, tail, final, size, band_abs, defl = Wn
+    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
+    record, rec_pos, rec_vel, rec_u, rec_x = Rec
     # time-major over blocks of gains, n = 4 and p = 2, the folded update of _coeffs42:
     # one branch-free loop body per sample over the block.  Every per-run quantity lives
     # in one flat array F at offsets that are multiples of the (constant) block size, so
@@ -186,7 +195,7 @@ def _kernel42_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setpoint, v
     d1 = defl == 1
     dlim = inf if defl >= 0 else 0.0  # with no deflection signal: 0 (never the maximum)
     n_blocks = (ng + bs - 1) // bs
-    for task in _prange(n_plants * n_blocks):  # blocks are independent: one per thread
+    for task in prange(n_plants * n_blocks):  # blocks are independent: one per thread
         pl = task // n_blocks
         b0_ = (task % n_blocks) * bs
         m = min(bs, ng - b0_)
@@ -251,7 +260,7 @@ def _kernel42_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setpoint, v
                     F[28 * bs + g] = 0.0
                 if w >= 0:
                     fin = final[w]
-                    lim = band * abs(size[w])
+                    lim = band_abs[w]
                     sgn = 1.0 if size[w] > 0 else -1.0
                     t0w = tail[w]
             if k == nk:
@@ -315,8 +324,10 @@ def _kernel42_py(Ad, Bd, Cp, x0, gain, ki, zero_mask, fa, fb, limit, setpoint, v
             stop[pl, b0_ + g] = Iv[g]
 
 
-def _finish_py(t, step_time, initial, final, wstop, tail, counted, band, last, e0, e1, over,
-               defl, volt, tail_sum, stop, settle, po, sse, agg):  # pragma: no cover - numba
+@jit()
+def finish_metrics(t, step_time, initial, final, wstop, tail, counted, band_abs, last, e0, e1,
+                   over, defl, volt, tail_sum, stop, settle, po, sse, agg
+                   ):  # pragma: no cover - compiled by numba
     # the metrics of engine._metrics from the accumulated sums, in one pass: per window
     # settle, po, sse (W, P, G) and over the counted windows agg (5, P, G) = settling
     # time, overshoot, worst steady-state error, deflection, voltage (inf/nan if stopped)
@@ -326,7 +337,7 @@ def _finish_py(t, step_time, initial, final, wstop, tail, counted, band, last, e
     for w in range(nw):
         sz = final[w] - initial[w]
         asz = abs(sz)
-        lim = band * asz
+        lim = band_abs[w]
         end_last = wstop[w] - 1
         count = wstop[w] - tail[w]
         for pl in range(n_plants):
