@@ -229,7 +229,7 @@ def gauss_legendre(func: Callable[[np.ndarray], np.ndarray], a: float, b: float,
     numpy.ndarray
         The integral (a scalar array for a scalar integrand).
     """
-    nodes, weights = leggauss(int(n_points))
+    nodes, weights = _leggauss(int(n_points))
     edges = [a, *sorted(p for p in breakpoints if a < p < b), b]
     total = 0.0
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
@@ -237,6 +237,15 @@ def gauss_legendre(func: Callable[[np.ndarray], np.ndarray], a: float, b: float,
         xs = lo + half * (nodes + 1.0)
         total = total + half * np.asarray(func(xs)) @ weights
     return np.asarray(total)
+
+
+@lru_cache(maxsize=16)
+def _leggauss(n_points: int) -> tuple[np.ndarray, np.ndarray]:
+    # the nodes and weights depend on the count only: computed once (read-only)
+    nodes, weights = leggauss(n_points)
+    nodes.setflags(write=False)
+    weights.setflags(write=False)
+    return nodes, weights
 
 
 def _default_points(n_modes: int) -> int:
@@ -307,6 +316,13 @@ def modal_integrals(n_modes: int, length: float = 1.0,
     >>> bool(abs(m.mass[0, 1]) < 1e-10), round(float(m.mass[0, 0]), 10)
     (True, 1.0)
     """
+    # the same beam is asked for again and again (every twin unit): computed once, read-only
+    return _modal_integrals(_check_count(n_modes), _check_positive("length", length),
+                            int(n_points) if n_points is not None else None)
+
+
+@lru_cache(maxsize=64)
+def _modal_integrals(n_modes: int, length: float, n_points: int | None) -> ModalIntegrals:
     n = _check_count(n_modes)
     L = _check_positive("length", length)
     pts = int(n_points) if n_points is not None else _default_points(n)
@@ -325,11 +341,15 @@ def modal_integrals(n_modes: int, length: float = 1.0,
     # Symmetrize: the matrices are symmetric by construction, round-off aside.
     mass = 0.5 * (mass + mass.T)
     stiffness = 0.5 * (stiffness + stiffness.T)
-    return ModalIntegrals(
+    out = ModalIntegrals(
         length=L, beta_l=roots, mass=mass, first_moment=first_moment, area=area,
         stiffness=stiffness, tip=shapes(np.array(L)), tip_slope=shapes(np.array(L), 1),
         root_curvature=shapes(np.array(0.0), 2),
     )
+    for name in ("beta_l", "mass", "first_moment", "area", "stiffness", "tip", "tip_slope",
+                 "root_curvature"):
+        getattr(out, name).setflags(write=False)
+    return out
 
 
 def node_positions(mode: int, length: float = 1.0) -> np.ndarray:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -36,6 +37,9 @@ __all__ = ["ENV_VAR", "CompiledRun", "TwinBatchResult", "compiled_enabled", "run
 
 #: ``FLEXLAB_TWIN=python`` keeps every experiment on the Python twins.
 ENV_VAR = "FLEXLAB_TWIN"
+#: One parallel batch at a time per process: each spreads over every core already, and
+#: numba's default threading layer does not take launches from several threads at once.
+_BATCH_LOCK = threading.Lock()
 
 
 def compiled_enabled(rig: Any) -> bool:
@@ -278,9 +282,22 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
     kind = rigs[0].TWIN_KIND
     P, E = twin_plant(rigs), _experiment(rigs[0])
     x0 = _stack([_state(r) for r in rigs])
-    t0 = time.perf_counter()
+    noise = _stack([r.noise_values(n) for r in rigs]) if kind == "link" else None
+    with _BATCH_LOCK:
+        t0 = time.perf_counter()
+        _batch_kernel(kind, P, E, F, M, x0, noise, v_idx, c_idx, n, limit, mout, res)
+        elapsed = time.perf_counter() - t0
+    stop = res[:, 1].copy()
+    last = mout[0].astype(np.int64)
+    m = finish_metrics(windows, last[:, :, None], *(mout[i][:, :, None] for i in range(1, 7)),
+                       stop[:, None])
+    steps = {k: v[:, :, 0] for k, v in m.pop("steps").items()}
+    return TwinBatchResult(**{k: v[:, 0] for k, v in m.items()}, stopped_at=stop,
+                           variant=v_idx, controller=c_idx, steps=steps, elapsed_s=elapsed)
+
+
+def _batch_kernel(kind, P, E, F, M, x0, noise, v_idx, c_idx, n, limit, mout, res) -> None:
     if kind == "link":
-        noise = _stack([r.noise_values(n) for r in rigs])
         call_compiled(twin_link.link_batch, P, E, F, M, x0, noise, v_idx, c_idx, n, limit, mout,
                       res, key="twin_link_batch")
     elif kind == "joint":
@@ -292,11 +309,3 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
     else:
         call_compiled(form_model.model_batch, P, F, M, x0, v_idx, c_idx, n, limit, mout, res,
                       key="form_model_batch")
-    elapsed = time.perf_counter() - t0
-    stop = res[:, 1].copy()
-    last = mout[0].astype(np.int64)
-    m = finish_metrics(windows, last[:, :, None], *(mout[i][:, :, None] for i in range(1, 7)),
-                       stop[:, None])
-    steps = {k: v[:, :, 0] for k, v in m.pop("steps").items()}
-    return TwinBatchResult(**{k: v[:, 0] for k, v in m.items()}, stopped_at=stop,
-                           variant=v_idx, controller=c_idx, steps=steps, elapsed_s=elapsed)

@@ -1,0 +1,419 @@
+"""Robustness of a design over the plant's uncertainty: a Monte Carlo study on the twins.
+
+A study runs the lab's tracking experiment (full- or partial-state feedback with the
+lab's velocity estimates, setpoint, limits and specifications) with one gain on many
+twin units, each a unit the lab's twin could be: run ``i`` of a study with seed ``s``
+is the twin unit of seed ``s + i`` (``flexlab run LAB --seed s+i`` meets the same
+unit), with its drawn true parameters -- or, with a user's distributions, those
+parameters redrawn from them.  It reports the fraction of units passing each
+specification, the worst cases and every value (for histograms).
+
+The runs go in chunks to the compiled twin (:func:`flexlab.rigs.compiled.run_twin_batch`)
+on this machine, or, with ``scheduler`` / ``dask_local``, to a Dask cluster
+(``pip install 'flexlab[dask]'``).  Each run depends only on its own unit, so the
+numbers are identical for a given seed whichever way the study runs.
+
+Examples
+--------
+>>> study = run_robustness("rotary-flexible-joint", runs=4, seed=10)
+>>> study.runs, sorted(study.pass_fraction)[0]
+(4, 'link_deflection')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexlab.errors import DataError, DesignError, MissingDependencyError, ParameterError
+from flexlab.units import DEG_PER_RAD
+
+__all__ = ["LABS", "ChunkTask", "RobustnessResult", "default_gain", "gain_from_results",
+           "load_distributions", "run_robustness", "simulate_chunk"]
+
+#: Labs a study can run on (their tracking controller has a linear form).
+LABS = ("rotary-flexible-link", "rotary-flexible-joint")
+#: Runs per chunk: one compiled batch (and one Dask task).
+CHUNK_RUNS = 500
+_DIST_KINDS = ("uniform", "normal", "value")
+
+
+def _lab_module(lab: str):
+    if lab == "rotary-flexible-link":
+        from flexlab.labs import rotary_flexible_link as mod
+    elif lab == "rotary-flexible-joint":
+        from flexlab.labs import rotary_flexible_joint as mod
+    elif lab == "linear-flexible-joint":
+        raise DesignError("a robustness study needs the lab's tracking controller in linear form; "
+                          "the linear flexible joint's (conditional integration, reset on each "
+                          "setpoint step) is not linear: study rotary-flexible-link or "
+                          "rotary-flexible-joint")
+    else:
+        raise DesignError(f"unknown lab {lab!r}; robustness studies run on {', '.join(LABS)}")
+    return mod
+
+
+def _parameter_class(lab: str):
+    if lab == "rotary-flexible-link":
+        from flexlab.rigs.virtual_link import TwinParameters
+        return TwinParameters
+    from flexlab.rigs.virtual_joint import JointTwinParameters
+    return JointTwinParameters
+
+
+def _make_rig(lab: str, tp):
+    if lab == "rotary-flexible-link":
+        from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
+        return VirtualFlexibleLinkRig(seed=tp.seed, true_parameters=tp)
+    from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
+    return VirtualFlexibleJointRig(seed=tp.seed, true_parameters=tp)
+
+
+# --- inputs -------------------------------------------------------------------------------------
+def load_distributions(path: str | Path, lab: str) -> dict[str, dict[str, Any]]:
+    """Read a TOML file of parameter distributions and check it against the lab's twin.
+
+    The file has one table per true parameter (the twin's parameter names, e.g.
+    ``Ks``, ``Beq``, ``coulomb_torque``), each with exactly one of ``uniform = [low,
+    high]``, ``normal = [mean, standard_deviation]`` or ``value = x``::
+
+        [parameters.Ks]
+        uniform = [1.0, 1.4]
+        [parameters.coulomb_torque]
+        normal = [0.0175, 0.002]
+
+    Raises
+    ------
+    DataError
+        For a missing or malformed file; :class:`ParameterError` for an unknown
+        parameter or a bad distribution.
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError as exc:
+            raise MissingDependencyError("reading a TOML file on Python 3.10 needs tomli "
+                                         "(pip install tomli)") from exc
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataError(f"no distributions file {str(p)!r}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise DataError(f"cannot read the distributions file {str(p)!r}: {exc}") from None
+    return check_distributions(data.get("parameters", {}), lab)
+
+
+def check_distributions(dists: Mapping[str, Any], lab: str) -> dict[str, dict[str, Any]]:
+    """Validate ``{name: {kind: args}}`` for ``lab``'s twin (see :func:`load_distributions`)."""
+    _lab_module(lab)
+    cls = _parameter_class(lab)
+    scalar = {f.name for f in dataclasses.fields(cls)
+              if f.name not in ("seed", "zeta", "encoder_phase")}
+    if not isinstance(dists, Mapping) or not dists:
+        raise ParameterError("the distributions file needs a [parameters.NAME] table for at "
+                             "least one parameter")
+    out = {}
+    for name, spec in dists.items():
+        if name not in scalar:
+            raise ParameterError(f"unknown twin parameter {name!r}; known: "
+                                 f"{', '.join(sorted(scalar))}")
+        kinds = [k for k in _DIST_KINDS if isinstance(spec, Mapping) and k in spec]
+        if len(kinds) != 1 or len(spec) != 1:
+            raise ParameterError(f"parameter {name}: give exactly one of uniform = [low, high], "
+                                 f"normal = [mean, sd] or value = x")
+        kind, args = kinds[0], spec[kinds[0]]
+        vals = [args] if kind == "value" else args
+        if (not isinstance(vals, list) or len(vals) != (1 if kind == "value" else 2)
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and math.isfinite(v) for v in vals)):
+            raise ParameterError(f"parameter {name}: {kind} needs "
+                                 f"{'one number' if kind == 'value' else 'two numbers'}; "
+                                 f"got {args!r}")
+        if (kind == "uniform" and not vals[0] < vals[1]) or (kind == "normal" and vals[1] < 0):
+            raise ParameterError(f"parameter {name}: {kind} {vals} is not a distribution "
+                                 "(uniform needs low < high, normal a sd >= 0)")
+        out[name] = {kind: [float(v) for v in vals] if kind != "value" else float(vals[0])}
+    return out
+
+
+def gain_from_results(path: str | Path) -> tuple[str, np.ndarray]:
+    """The lab and the design gain ``K`` a lab run wrote into its results.json."""
+    import json
+
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+        lab, gain = data["lab"], np.asarray(data["design"]["K"], dtype=float).ravel()
+    except FileNotFoundError:
+        raise DataError(f"no results file {str(p)!r}") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataError(f"{str(p)!r} is not a lab's results.json with a design gain "
+                        f"(design.K): {exc}") from None
+    return lab, gain
+
+
+def default_gain(lab: str) -> tuple[np.ndarray, str]:
+    """The lab's default design on its nominal parameters, and how it was found.
+
+    The link: the tuner's robust LQR on the catalog model (as ``flexlab run`` does on
+    the identified one); the joint: the workbook's pole placement.
+    """
+    mod = _lab_module(lab)
+    params = mod.nominal_parameters()
+    model = mod.linear_model(params)
+    if lab == "rotary-flexible-link":
+        from flexlab.design.lqr import lqr
+        from flexlab.design.tune import tune
+
+        problem = mod.tuning_problem(params)
+        tuning = None
+        for margin in (mod.TUNING_MARGIN, *mod.TUNING_FALLBACK_MARGINS):
+            tuning = tune(problem, margin=margin, criterion="robust")
+            if tuning.passed:
+                break
+        design = lqr(model, Q=np.diag(tuning.q), R=tuning.r)
+        return design.gain, f"tuned LQR on the nominal model ({tuning.rule})"
+    from flexlab.design.place import place
+
+    config = mod.LabConfig()
+    return place(model, poles=config.desired_poles()).gain, \
+        "pole placement on the nominal model (workbook 001 sec. 3.2)"
+
+
+# --- the runs -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ChunkTask:
+    """One chunk of a study: runs ``first .. first + count - 1`` (picklable, for Dask)."""
+
+    lab: str
+    seed: int
+    first: int
+    count: int
+    gain: tuple[float, ...]
+    partial: bool
+    distributions: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _draw(lab: str, seed: int, index: int, dists: Mapping[str, Any]):
+    cls = _parameter_class(lab)
+    tp = cls.draw(seed + index)
+    if not dists:
+        return tp
+    rng = np.random.default_rng([seed, index, 0x524F42])
+    values = {}
+    for name in sorted(dists):
+        kind, args = next(iter(dists[name].items()))
+        values[name] = (args if kind == "value" else float(rng.uniform(*args)) if
+                        kind == "uniform" else float(rng.normal(*args)))
+    try:
+        return dataclasses.replace(tp, **values)
+    except ValueError as exc:
+        raise ParameterError(f"run {index} (twin seed {seed + index}) drew an impossible "
+                             f"unit: {exc}") from None
+
+
+def _setup(lab: str, gain, partial: bool):
+    """The lab's tracking setup and the controller form of its full/partial-state stage."""
+    from flexlab.control.observer import HighGainObserver
+    from flexlab.control.state_feedback import StateFeedback
+    from flexlab.signals import sample_times
+
+    mod = _lab_module(lab)
+    config = mod.LabConfig()
+    setup = config.tracking_setup()
+    t = sample_times(setup.duration_s, 1e-3)
+    if lab == "rotary-flexible-link":
+        kw = {"derivative_cutoff_rad_s": config.derivative_cutoff_rad_s,
+              "zero_at_start": ("alpha",)}
+    else:
+        kw = {"velocity_estimators": [HighGainObserver(sample_time_s=1e-3, cutoff_rad_s=c)
+                                      for c in config.observer_cutoff_rad_s]}
+    ctrl = StateFeedback(gain, positions=("theta", "alpha"), setpoint=setup.setpoint(t),
+                         sample_time_s=1e-3, partial=partial, **kw)
+    return mod, setup, t, ctrl.linear_form(t.size)
+
+
+def simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
+    """Run one chunk on the compiled twin: the spec values of each run, and its stop."""
+    from flexlab.rigs.compiled import run_twin_batch
+    from flexlab.sim.engine import MetricWindows
+
+    mod, setup, t, form = _setup(task.lab, task.gain, task.partial)
+    windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
+                                       band=setup.settling_band)
+    rigs = [_make_rig(task.lab, _draw(task.lab, task.seed, task.first + i, task.distributions))
+            for i in range(task.count)]
+    res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position,
+                         deflection=setup.deflection, limits=dict(setup.limits.max_abs))
+    return {"settling_time_s": res.settling_time_s, "overshoot_percent": res.overshoot_percent,
+            "max_abs_link_deflection_deg": res.max_abs_deflection * DEG_PER_RAD,
+            "max_abs_voltage_V": res.max_abs_voltage_V, "stopped_at": res.stopped_at}
+
+
+def _run_tasks(tasks: list[ChunkTask], scheduler: str | None, dask_local: bool,
+               dask_processes: bool) -> tuple[list[dict], str]:
+    if scheduler is None and not dask_local:
+        return [simulate_chunk(t) for t in tasks], "local (compiled twin)"
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise MissingDependencyError("running on a Dask cluster needs dask.distributed: "
+                                     "pip install 'flexlab[dask]'") from exc
+    if dask_local:
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=dask_processes,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            return client.gather(client.map(simulate_chunk, tasks, pure=False)), \
+                f"dask LocalCluster (2 workers, {'processes' if dask_processes else 'threads'})"
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MissingDependencyError(f"cannot reach the Dask scheduler {scheduler!r}: "
+                                     f"{exc}") from None
+    with client:
+        return client.gather(client.map(simulate_chunk, tasks, pure=False)), \
+            f"dask scheduler {scheduler}"
+
+
+@dataclass(frozen=True, eq=False)
+class RobustnessResult:
+    """A finished study: pass fractions, worst cases and every run's values."""
+
+    lab: str
+    runs: int
+    seed: int
+    gain: tuple[float, ...]
+    design: str
+    partial: bool
+    distributions: Mapping[str, Any]
+    specs: tuple  # the lab's Spec objects
+    values: Mapping[str, np.ndarray]  # spec metric -> (runs,)
+    stopped_at: np.ndarray
+    elapsed_s: float
+    scheduler: str
+
+    @property
+    def pass_fraction(self) -> dict[str, float]:
+        """Fraction of units passing each specification (a stopped run fails them all)."""
+        return {s.key: float(np.mean(self.values[s.metric] <= s.limit)) for s in self.specs}
+
+    @property
+    def all_pass_fraction(self) -> float:
+        """Fraction of units passing every specification."""
+        ok = np.ones(self.runs, dtype=bool)
+        for s in self.specs:
+            ok &= self.values[s.metric] <= s.limit
+        return float(np.mean(ok))
+
+    def worst_cases(self, count: int = 5) -> list[dict[str, Any]]:
+        """The units furthest beyond (or closest to) a limit: largest ``value / limit``."""
+        ratio = np.max([np.nan_to_num(self.values[s.metric] / s.limit, nan=np.inf)
+                        for s in self.specs], axis=0)
+        order = np.argsort(-ratio, kind="stable")[:count]
+        out = []
+        for i in order:
+            vals = {s.metric: float(self.values[s.metric][i]) for s in self.specs}
+            out.append({"run": int(i), "twin_seed": self.seed + int(i), **vals,
+                        "worst_ratio_to_limit": float(ratio[i]),
+                        "failed": [s.key for s in self.specs
+                                   if not self.values[s.metric][i] <= s.limit],
+                        "stopped": bool(self.stopped_at[i] >= 0)})
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The study for results files and ``--json`` (no per-run arrays)."""
+        from flexlab.labs.common import json_ready
+
+        frac = self.pass_fraction
+        specs = {}
+        for s in self.specs:
+            v = self.values[s.metric]
+            i = int(np.argmax(np.nan_to_num(v, nan=np.inf)))
+            specs[s.key] = {"label": s.label, "metric": s.metric, "limit": s.limit,
+                            "unit": s.unit, "pass_fraction": frac[s.key],
+                            "worst": float(v[i]), "worst_twin_seed": self.seed + i,
+                            "median": float(np.nanmedian(v)),
+                            "p95": float(np.nanpercentile(v, 95))}
+        return json_ready({
+            "lab": self.lab, "runs": self.runs, "seed": self.seed,
+            "twin_seeds": [self.seed, self.seed + self.runs - 1], "elapsed_s": self.elapsed_s,
+            "scheduler": self.scheduler, "gain": list(self.gain), "design": self.design,
+            "feedback": "partial-state" if self.partial else "full-state",
+            "distributions": dict(self.distributions) or "the twin's own parameter draws",
+            "pass_fraction": frac, "all_specs_pass_fraction": self.all_pass_fraction,
+            "stopped_runs": int(np.sum(self.stopped_at >= 0)), "specs": specs,
+            "worst_cases": self.worst_cases()})
+
+
+def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] | None = None,
+                   partial: bool = False, distributions: Mapping[str, Any] | None = None,
+                   scheduler: str | None = None, dask_local: bool = False,
+                   dask_processes: bool = True, chunk_runs: int = CHUNK_RUNS,
+                   progress: Callable[[str], None] | None = None) -> RobustnessResult:
+    """Run a robustness study (see the module doc).
+
+    Parameters
+    ----------
+    lab : str
+        ``rotary-flexible-link`` or ``rotary-flexible-joint``.
+    runs : int
+        Number of twin units.
+    seed : int
+        The first unit's twin seed.
+    gain : sequence of float, optional
+        ``K`` on ``[theta, alpha, theta_dot, alpha_dot]``; default :func:`default_gain`.
+    partial : bool
+        Partial-state feedback instead of full-state.
+    distributions : mapping, optional
+        Checked distributions (:func:`load_distributions`) replacing the twin's draws.
+    scheduler : str, optional
+        Address of a Dask scheduler to run the chunks on.
+    dask_local : bool
+        Run the chunks on a two-worker Dask ``LocalCluster``.
+    dask_processes : bool
+        The local cluster's workers are processes (else threads of this process).
+    chunk_runs : int
+        Runs per chunk.
+    progress : callable, optional
+        Called with a short message before each phase.
+
+    Raises
+    ------
+    DesignError
+        For a lab without a linear tracking controller, a bad gain or a bad count.
+    """
+    say = progress or (lambda msg: None)
+    t0 = time.perf_counter()
+    mod = _lab_module(lab)
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise DesignError(f"--runs must be a positive integer; got {runs!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise DesignError(f"--seed must be a non-negative integer; got {seed!r}")
+    dists = check_distributions(distributions, lab) if distributions else {}
+    if gain is None:
+        say("designing the lab's default controller on the nominal model")
+        K, design = default_gain(lab)
+    else:
+        K, design = np.asarray(gain, dtype=float).ravel(), "given"
+        if K.size != 4 or not np.all(np.isfinite(K)):
+            raise DesignError(f"the gain needs 4 finite entries (theta, alpha, theta_dot, "
+                              f"alpha_dot); got {list(np.asarray(gain).ravel())}")
+    step = max(1, int(chunk_runs))
+    tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
+                       bool(partial), dists) for i in range(0, runs, step)]
+    say(f"{runs} twin units in {len(tasks)} chunks")
+    parts, where = _run_tasks(tasks, scheduler, dask_local, dask_processes)
+    values = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    stopped = values.pop("stopped_at")
+    return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K), design,
+                            bool(partial), dists, tuple(mod.SPECS), values, stopped,
+                            time.perf_counter() - t0, where)

@@ -1,0 +1,100 @@
+"""Robustness studies: the same numbers however they run, checked inputs, the report."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flexlab.errors import DataError, DesignError, ParameterError
+from flexlab.labs import rotary_flexible_link as link_lab
+from flexlab.labs.common import run_tracking
+from flexlab.report.robustness import write_robustness_report
+from flexlab.rigs.virtual_link import TwinParameters, VirtualFlexibleLinkRig
+from flexlab.robustness import gain_from_results, load_distributions, run_robustness
+from flexlab.sim.jit import have_numba
+
+pytestmark = pytest.mark.skipif(not have_numba(), reason="studies run on the compiled twin")
+K = (14.0, -30.0, 1.2, 0.45)
+
+
+@pytest.fixture(scope="module")
+def study():
+    return run_robustness("rotary-flexible-link", runs=6, seed=20, gain=K, chunk_runs=4)
+
+
+def test_a_run_is_the_lab_stage_on_that_twin_seed(study):
+    # run 2 of a study with seed 20 is the twin unit of seed 22, tracked as the lab does
+    config = link_lab.LabConfig()
+    stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=22), np.array(K),
+                         config.tracking_setup(), positions=("theta", "alpha"),
+                         zero_at_start=("alpha",),
+                         derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
+    d = stage.to_dict()
+    for key in ("settling_time_s", "overshoot_percent", "max_abs_link_deflection_deg",
+                "max_abs_voltage_V"):
+        assert study.values[key][2] == pytest.approx(d[key], abs=1e-9), key
+    frac = study.pass_fraction
+    assert set(frac) == {"settling_time", "overshoot", "link_deflection", "voltage"}
+    v = study.values["settling_time_s"]
+    assert frac["settling_time"] == pytest.approx(np.mean(v <= 0.5))
+
+
+def test_chunking_and_a_two_worker_dask_cluster_give_identical_numbers(study):
+    pytest.importorskip("dask.distributed")
+    other = run_robustness("rotary-flexible-link", runs=6, seed=20, gain=K, chunk_runs=2,
+                           dask_local=True, dask_processes=False)
+    assert other.scheduler.startswith("dask LocalCluster (2 workers")
+    for key, v in study.values.items():
+        np.testing.assert_array_equal(other.values[key], v)
+    a, b = study.to_dict(), other.to_dict()
+    for d in (a, b):
+        d.pop("elapsed_s"), d.pop("scheduler")
+    assert a == b
+
+
+def test_distributions_from_a_toml_file(tmp_path):
+    f = tmp_path / "d.toml"
+    f.write_text("[parameters.Ks]\nuniform = [0.9, 1.0]\n[parameters.coulomb_torque]\n"
+                 "value = 0.03\n")
+    dists = load_distributions(f, "rotary-flexible-link")
+    assert dists == {"Ks": {"uniform": [0.9, 1.0]}, "coulomb_torque": {"value": 0.03}}
+    res = run_robustness("rotary-flexible-link", runs=3, seed=0, gain=K, distributions=dists)
+    assert res.to_dict()["distributions"] == dists
+    # the drawn stiffness replaces the twin's: softer units deflect more than the defaults
+    base = run_robustness("rotary-flexible-link", runs=3, seed=0, gain=K)
+    assert np.all(res.values["max_abs_link_deflection_deg"]
+                  != base.values["max_abs_link_deflection_deg"])
+    f.write_text("[parameters.stiffness]\nuniform = [1, 2]\n")
+    with pytest.raises(ParameterError, match="unknown twin parameter 'stiffness'"):
+        load_distributions(f, "rotary-flexible-link")
+    f.write_text("[parameters.Ks]\nuniform = [2, 1]\n")
+    with pytest.raises(ParameterError, match="uniform needs low < high"):
+        load_distributions(f, "rotary-flexible-link")
+    f.write_text("[parameters.Ks\n")
+    with pytest.raises(DataError, match="cannot read the distributions file"):
+        load_distributions(f, "rotary-flexible-link")
+    assert TwinParameters.draw(0).Ks != 0.95
+
+
+def test_bad_requests_are_refused_with_one_line():
+    with pytest.raises(DesignError, match="linear flexible joint's .* is not linear"):
+        run_robustness("linear-flexible-joint", runs=2)
+    with pytest.raises(DesignError, match="--runs must be a positive integer"):
+        run_robustness("rotary-flexible-link", runs=0, gain=K)
+    with pytest.raises(DesignError, match="the gain needs 4 finite entries"):
+        run_robustness("rotary-flexible-link", runs=2, gain=(1.0, 2.0))
+
+
+def test_gain_from_results_and_the_report(study, tmp_path):
+    p = tmp_path / "results.json"
+    p.write_text(json.dumps({"lab": "rotary-flexible-link", "design": {"K": list(K)}}))
+    lab, gain = gain_from_results(p)
+    assert lab == "rotary-flexible-link" and gain.tolist() == list(K)
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(DataError, match="not a lab's results.json"):
+        gain_from_results(tmp_path / "bad.json")
+    html = write_robustness_report(study, tmp_path / "out" / "robustness.html").read_text()
+    assert html.count("<figure>") == 4 and "Twin seeds 20 to 25" in html
+    d = study.to_dict()
+    assert d["runs"] == 6 and d["elapsed_s"] > 0
+    assert d["worst_cases"][0]["twin_seed"] in range(20, 26)
