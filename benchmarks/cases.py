@@ -266,7 +266,8 @@ def case_loop_full_state(p: Problem, s: Settings) -> list[Row]:
     name = "3a closed loop 10 s, sat., full state"
 
     def flexlab_run(r=p.r):
-        rig = LinearModelRig(p.full_model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX)
+        rig = LinearModelRig(p.full_model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX,
+                             compiled=False)
         return run_experiment(rig, FullStateFeedback(p.K, r), duration_s=DURATION_S)
 
     t_fx, run = _time(flexlab_run, s, "loop")
@@ -342,7 +343,8 @@ def case_loop_lab_controller(p: Problem, s: Settings, exact_theta: np.ndarray) -
     cutoffs = DEFAULT_DERIVATIVE_CUTOFFS_RAD_S
 
     def flexlab_run():
-        rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX)
+        rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX,
+                             compiled=False)
         ctrl = StateFeedback(p.K, positions=("theta", "alpha"), setpoint=p.r, sample_time_s=DT,
                              derivative_cutoff_rad_s=cutoffs)
         return run_experiment(rig, ctrl, duration_s=DURATION_S)
@@ -367,7 +369,8 @@ def case_loop_linear(p: Problem, s: Settings) -> list[Row]:
     name = "3c linear loop 10 s, no saturation"
 
     def flexlab_run():
-        rig = LinearModelRig(p.full_model, lab=LAB, sample_time_s=DT, max_voltage_V=math.inf)
+        rig = LinearModelRig(p.full_model, lab=LAB, sample_time_s=DT, max_voltage_V=math.inf,
+                             compiled=False)
         return run_experiment(rig, FullStateFeedback(p.K, p.r), duration_s=DURATION_S)
 
     t_fx, run = _time(flexlab_run, s, "loop")
@@ -400,7 +403,7 @@ def case_loop_scaling(p: Problem, s: Settings) -> list[Row]:
         u = np.zeros(n)
 
         def run(dur=dur, u=u):
-            rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT)
+            rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, compiled=False)
             return run_experiment(rig, OpenLoop(u), duration_s=dur, experiment="open_loop")
 
         t, _ = measure(run, repeat=1 if s.quick or dur > 20 else 3)
@@ -452,12 +455,12 @@ def case_step_metrics(p: Problem, s: Settings, tracking_run) -> list[Row]:
 # --- 5. the virtual twin -----------------------------------------------------------------------
 def case_twin(p: Problem, s: Settings) -> list[Row]:
     name = "5 virtual twin, 10 s at 1 kHz"
-    t_new, _ = _time(lambda: VirtualFlexibleLinkRig(seed=0, sample_time_s=DT), s)
+    t_new, _ = _time(lambda: VirtualFlexibleLinkRig(seed=0, sample_time_s=DT, compiled=False), s)
     n = p.t.size
     volts = (1.5 * np.sign(np.sin(2 * np.pi * 0.5 * p.t))).tolist()
 
     def raw_loop():
-        rig = VirtualFlexibleLinkRig(seed=0, sample_time_s=DT)
+        rig = VirtualFlexibleLinkRig(seed=0, sample_time_s=DT, compiled=False)
         with rig:
             rig.prepare("open_loop")
             for k in range(n):
@@ -469,7 +472,7 @@ def case_twin(p: Problem, s: Settings) -> list[Row]:
     t_raw, _ = _time(raw_loop, s, "loop")
 
     def tracking():
-        rig = VirtualFlexibleLinkRig(seed=0, sample_time_s=DT)
+        rig = VirtualFlexibleLinkRig(seed=0, sample_time_s=DT, compiled=False)
         ctrl = StateFeedback(p.K, positions=("theta", "alpha"), setpoint=p.r, sample_time_s=DT,
                              derivative_cutoff_rad_s=DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
         return run_experiment(rig, ctrl, duration_s=DURATION_S)
@@ -481,7 +484,7 @@ def case_twin(p: Problem, s: Settings) -> list[Row]:
         Row(name, "read/write/wait, open loop +-1.5 V", "info", t_raw,
             note=f"real-time factor {DURATION_S / t_raw.best_s:.0f}x",
             extra={"real_time_factor": DURATION_S / t_raw.best_s}),
-        Row(name, "run_experiment + StateFeedback on the twin", "info", t_tr,
+        Row(name, "run_experiment + StateFeedback on the Python twin", "info", t_tr,
             note=f"real-time factor {DURATION_S / t_tr.best_s:.0f}x"
                  + (f"; stopped: {stop}" if stop else ""),
             extra={"real_time_factor": DURATION_S / t_tr.best_s, "stop_reason": stop}),
@@ -538,7 +541,7 @@ def run_all(settings: Settings, progress: Callable[[str], None]) -> list[Row]:
     progress("3d loop scaling")
     rows += case_loop_scaling(p, settings)
     progress("4 step metrics")
-    rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT)
+    rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, compiled=False)
     ctrl = StateFeedback(p.K, positions=("theta", "alpha"), setpoint=p.r, sample_time_s=DT,
                          derivative_cutoff_rad_s=DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
     rows += case_step_metrics(p, settings, run_experiment(rig, ctrl, duration_s=DURATION_S))
@@ -547,8 +550,10 @@ def run_all(settings: Settings, progress: Callable[[str], None]) -> list[Row]:
     progress("6 run_lab")
     rows += case_lab(p, settings)
     from fast_cases import run_fast
+    from twin_cases import run_twin
 
     rows += run_fast(p, settings, rows, progress)
+    rows += run_twin(p, settings, progress)
     _fill_ratios(rows)
     return rows
 

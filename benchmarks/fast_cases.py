@@ -90,7 +90,8 @@ def case_engine_single(p: Problem, s: Settings, ref_rows: dict[str, Row]) -> lis
     t_nr, _ = _time(lambda: eng.run(K, setpoint=sp, windows=win), s, "micro")
 
     def reference():
-        rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX)
+        rig = LinearModelRig(p.model, lab=LAB, sample_time_s=DT, max_voltage_V=VMAX,
+                             compiled=False)
         ctrl = StateFeedback(K, positions=("theta", "alpha"), setpoint=sp, sample_time_s=DT,
                              derivative_cutoff_rad_s=CUTOFFS, zero_at_start=("alpha",))
         return run_experiment(rig, ctrl, duration_s=DURATION_S)

@@ -243,8 +243,25 @@ def _setup(lab: str, gain, partial: bool):
     return mod, setup, t, ctrl.linear_form(t.size)
 
 
+def _one_blas_thread():
+    """BLAS limited to one thread while the twins are built (their small matrix products
+    and exponentials only slow down on threads), when threadpoolctl is installed."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     """Run one chunk on the compiled twin: the spec values of each run, and its stop."""
+    with _one_blas_thread():
+        return _simulate_chunk(task)
+
+
+def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     from flexlab.rigs.compiled import run_twin_batch
     from flexlab.sim.engine import MetricWindows
 

@@ -232,19 +232,120 @@ def link_run(P, E, F, M, x, noise, n, limit, rec_y, rec_u, rec_a, rec_s, mout, r
               mout, 0, res)
 
 
+#: Runs stepped together by the batch kernel: their friction recurrences (a chain of
+#: ``tanh`` per sample) interleave, so the core overlaps them instead of waiting on each.
+GROUP = 4
+
+
+@jit()
+def _advance_group(P, E, k_next, vs, X, ap, active, work, torques):  # pragma: no cover
+    # link_advance for the runs of a group, operation for operation, the substep
+    # recurrence of the runs interleaved (the same numbers as one run at a time)
+    ng, nx = X.shape[0], X.shape[1]
+    ns = P.e.shape[1]
+    for g in range(ng):
+        if active[g] and (E.clamped or P.coulomb[vs[g]] == 0.0):
+            link_advance(P, vs[g], E, k_next, X[g], ap[g], work[g], torques[g])
+    if E.clamped:
+        return
+    for g in range(ng):
+        v = vs[g]
+        if active[g] and P.coulomb[v] != 0.0:
+            for i in range(nx + ns):
+                acc = 0.0
+                for j in range(nx):
+                    acc += P.S[v, i, j] * X[g, j]
+                work[g, i] = acc
+    for j in range(ns):
+        for g in range(ng):
+            v = vs[g]
+            if active[g] and P.coulomb[v] != 0.0:
+                acc = 0.0
+                for i in range(j):
+                    acc += P.e[v, j - 1 - i] * torques[g, i]
+                speed = work[g, nx + j] + acc
+                tau_v = P.torque_per_volt[v] * ap[g]
+                torques[g, j] = tau_v - P.coulomb[v] * math.tanh(speed * P.inv_eps[v])
+    for g in range(ng):
+        v = vs[g]
+        if active[g] and P.coulomb[v] != 0.0:
+            for i in range(nx):
+                acc = 0.0
+                for j in range(ns):
+                    acc += P.G[v, i, j] * torques[g, j]
+                X[g, i] = work[g, i] + acc
+
+
+@jit()
+def _link_group(P, E, F, M, x0, noise, variant, controller, n, limit, mout, res, r0, ng
+                ):  # pragma: no cover - compiled
+    # runs r0 .. r0 + ng - 1 stepped together, each as _link_one steps it
+    p, m = F.pos.shape[0], F.A.shape[1]
+    nx, ns = x0.shape[1], P.e.shape[1]
+    vs = variant[r0:r0 + ng]
+    X = np.empty((ng, nx))
+    for g in range(ng):
+        X[g] = x0[vs[g]]
+    yr = np.empty(2)
+    y = np.empty(p)
+    zero = np.zeros((ng, p))
+    z = np.empty((ng, m))
+    zn = np.empty(m)
+    work = np.empty((ng, nx + ns))
+    torques = np.empty((ng, ns))
+    acc = np.zeros((ng, 7))
+    state = np.full(ng, -1, dtype=np.int64)
+    active = np.ones(ng, dtype=np.bool_)
+    ap = np.zeros(ng)
+    for g in range(ng):
+        res[r0 + g, 0], res[r0 + g, 1], res[r0 + g, 2] = n, -1, 0
+    for k in range(n):
+        for g in range(ng):
+            if not active[g]:
+                continue
+            v, c, r = vs[g], controller[r0 + g], r0 + g
+            link_sense(P, v, X[g], noise[v if noise.shape[0] > 1 else 0, k], E.noise, yr)
+            bad = False
+            for i in range(2):
+                if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
+                    bad = True
+            if bad:
+                res[r, 0], res[r, 1], res[r, 2] = k + 1, k, 1
+                active[g] = False
+                continue
+            for i in range(p):
+                if k == 0 and F.zero[i]:
+                    zero[g, i] = yr[F.pos[i]]
+                y[i] = yr[F.pos[i]] - zero[g, i]
+            if k == 0:
+                form_start(F, c, y, z[g])
+            u = form_demand(F, c, k, z[g], y)
+            if not np.isfinite(u):
+                res[r, 0], res[r, 1], res[r, 2] = k + 1, k, 2
+                active[g] = False
+                continue
+            ap[g] = min(max(u, -limit[2]), limit[2])
+            if M.win.shape[0] > 0:
+                sg = state[g:g + 1]
+                metrics_update(M, acc[g], sg, k, yr, u, mout, r)
+            form_advance(F, c, k, z[g], y, ap[g], zn)
+        _advance_group(P, E, E.first_sample + k + 1, vs, X, ap, active, work, torques)
+    for g in range(ng):
+        metrics_close(acc[g], state[g:g + 1], mout, r0 + g)
+
+
 @jit(parallel=True)
 def link_batch(P, E, F, M, x0, noise, variant, controller, n, limit, mout, res
                ):  # pragma: no cover - compiled
     """Runs ``r`` = (``variant[r]``, ``controller[r]``) from ``x0[variant[r]]`` on the cores.
 
     ``noise`` is ``(V, n)`` (one row per variant) or ``(1, n)``; metrics go to
-    ``mout (7, W, R)`` and ``res (R, 3)`` as in :func:`link_run`.
+    ``mout (7, W, R)`` and ``res (R, 3)`` as in :func:`link_run`.  Groups of
+    :data:`GROUP` runs are stepped together (the same numbers as one at a time).
     """
-    dummy2 = np.zeros((1, 2))
-    dummy1 = np.zeros(1)
-    for r in prange(variant.shape[0]):
-        v = variant[r]
-        x = x0[v].copy()
-        nr = v if noise.shape[0] > 1 else 0
-        _link_one(P, E, F, M, v, controller[r], x, noise, nr, n, limit, False, dummy2,
-                  dummy1, dummy1, dummy2, mout, r, res)
+    R = variant.shape[0]
+    n_groups = (R + GROUP - 1) // GROUP
+    for gi in prange(n_groups):
+        r0 = gi * GROUP
+        _link_group(P, E, F, M, x0, noise, variant, controller, n, limit, mout, res, r0,
+                    min(GROUP, R - r0))
