@@ -277,10 +277,41 @@ def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
             "max_abs_voltage_V": res.max_abs_voltage_V, "stopped_at": res.stopped_at}
 
 
-def _run_tasks(tasks: list[ChunkTask], scheduler: str | None, dask_local: bool,
-               dask_processes: bool) -> tuple[list[dict], str]:
-    if scheduler is None and not dask_local:
+def _one_numba_thread() -> None:
+    """A local worker process steps its chunk on one core (the processes share the cores)."""
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except Exception:  # noqa: BLE001  (no numba: the chunk fails with its own message)
+        pass
+
+
+def _run_local(tasks: list[ChunkTask], workers: int) -> tuple[list[dict], str]:
+    if workers <= 1 or len(tasks) < 2:
         return [simulate_chunk(t) for t in tasks], "local (compiled twin)"
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    # worker processes build their twins (Python) while the others step theirs (numba).
+    # Spawned, not forked: numba's OpenMP threading layer does not survive a fork.  A
+    # script that starts a study needs the usual `if __name__ == "__main__":` guard;
+    # without it the workers cannot start and the study runs in this process instead.
+    ctx = multiprocessing.get_context("spawn")
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                 initializer=_one_numba_thread) as pool:
+            return list(pool.map(simulate_chunk, tasks)), \
+                f"local (compiled twin, {workers} processes)"
+    except BrokenProcessPool:
+        return [simulate_chunk(t) for t in tasks], "local (compiled twin)"
+
+
+def _run_tasks(tasks: list[ChunkTask], scheduler: str | None, dask_local: bool,
+               dask_processes: bool, workers: int) -> tuple[list[dict], str]:
+    if scheduler is None and not dask_local:
+        return _run_local(tasks, workers)
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:
@@ -375,6 +406,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
                    partial: bool = False, distributions: Mapping[str, Any] | None = None,
                    scheduler: str | None = None, dask_local: bool = False,
                    dask_processes: bool = True, chunk_runs: int = CHUNK_RUNS,
+                   workers: int | None = None,
                    progress: Callable[[str], None] | None = None) -> RobustnessResult:
     """Run a robustness study (see the module doc).
 
@@ -400,6 +432,9 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
         The local cluster's workers are processes (else threads of this process).
     chunk_runs : int
         Runs per chunk.
+    workers : int, optional
+        Local worker processes (default: two from 2,000 runs on, else this process);
+        the numbers do not depend on it.
     progress : callable, optional
         Called with a short message before each phase.
 
@@ -428,7 +463,9 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
                        bool(partial), dists) for i in range(0, runs, step)]
     say(f"{runs} twin units in {len(tasks)} chunks")
-    parts, where = _run_tasks(tasks, scheduler, dask_local, dask_processes)
+    if workers is None:
+        workers = 2 if runs >= 2000 else 1
+    parts, where = _run_tasks(tasks, scheduler, dask_local, dask_processes, int(workers))
     values = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     stopped = values.pop("stopped_at")
     return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K), design,

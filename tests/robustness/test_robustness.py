@@ -52,6 +52,14 @@ def test_chunking_and_a_two_worker_dask_cluster_give_identical_numbers(study):
     assert a == b
 
 
+def test_local_worker_processes_give_identical_numbers(study):
+    other = run_robustness("rotary-flexible-link", runs=6, seed=20, gain=K, chunk_runs=3,
+                           workers=2)
+    assert other.scheduler == "local (compiled twin, 2 processes)"
+    for key, v in study.values.items():
+        np.testing.assert_array_equal(other.values[key], v)
+
+
 def test_distributions_from_a_toml_file(tmp_path):
     f = tmp_path / "d.toml"
     f.write_text("[parameters.Ks]\nuniform = [0.9, 1.0]\n[parameters.coulomb_torque]\n"
