@@ -433,7 +433,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     chunk_runs : int
         Runs per chunk.
     workers : int, optional
-        Local worker processes (default: two from 2,000 runs on, else this process);
+        Local worker processes (default 1: this process, whose batches use every core);
         the numbers do not depend on it.
     progress : callable, optional
         Called with a short message before each phase.
@@ -464,7 +464,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
                        bool(partial), dists) for i in range(0, runs, step)]
     say(f"{runs} twin units in {len(tasks)} chunks")
     if workers is None:
-        workers = 2 if runs >= 2000 else 1
+        workers = 1
     parts, where = _run_tasks(tasks, scheduler, dask_local, dask_processes, int(workers))
     values = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     stopped = values.pop("stopped_at")
