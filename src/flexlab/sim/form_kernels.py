@@ -22,8 +22,9 @@ import numpy as np
 from flexlab.control.linear_form import LinearControllerForm
 from flexlab.sim.jit import jit
 
-__all__ = ["FormArrays", "MetricArrays", "form_advance", "form_demand", "form_signal",
-           "form_start", "metric_arrays", "metrics_close", "metrics_update", "pack_forms"]
+__all__ = ["FormArrays", "MetricArrays", "control_step", "form_advance", "form_demand",
+           "form_signal", "form_start", "metric_arrays", "metrics_close", "metrics_update",
+           "pack_forms"]
 
 
 class FormArrays(NamedTuple):
@@ -221,3 +222,52 @@ def metrics_close(acc, state, out, run):  # pragma: no cover - compiled
         for i in range(7):
             out[i, w, run] = acc[i]
     state[0] = -1
+
+
+@jit()
+def control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero, z, zn, acc,
+                 state, mout, run):  # pragma: no cover - compiled
+    """One sample of :func:`flexlab.rigs.loop.run_experiment` after the rig's readings ``yr``.
+
+    The limits (``limit``: one per reading, then the voltage clip) and finiteness of the
+    readings, the zeroing, controller ``c``'s demand, the clip, the records (``rec``),
+    the metrics and the controller's advance.  ``y, zero, z, zn, acc, state`` are the
+    run's scratch (positions, zeros, form state and scratch, metric sums).  Returns
+    ``(applied, kind)``: ``kind`` 0 goes on, 1 stops at this sample for a reading, 2 for a
+    non-finite demand (the voltage is then 0).
+    """
+    ny, p, ns = yr.shape[0], F.pos.shape[0], F.Sz.shape[1]
+    bad = False
+    for i in range(ny):
+        if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
+            bad = True
+    if rec:
+        for i in range(ny):
+            rec_y[k, i] = yr[i]
+    if bad:
+        if rec:
+            rec_a[k] = 0.0
+            rec_u[k] = np.nan
+            for s in range(ns):
+                rec_s[k, s] = np.nan
+        return 0.0, 1
+    for i in range(p):
+        if k == 0 and F.zero[i]:
+            zero[i] = yr[F.pos[i]]
+        y[i] = yr[F.pos[i]] - zero[i]
+    if k == 0:
+        form_start(F, c, y, z)
+    u = form_demand(F, c, k, z, y)
+    ok = np.isfinite(u)
+    ap = min(max(u, -limit[ny]), limit[ny]) if ok else 0.0
+    if rec:
+        rec_u[k] = u
+        rec_a[k] = ap
+        for s in range(ns):
+            rec_s[k, s] = form_signal(F, c, s, k, z, y)
+    if not ok:
+        return 0.0, 2
+    if M.win.shape[0] > 0:
+        metrics_update(M, acc, state, k, yr, u, mout, run)
+    form_advance(F, c, k, z, y, ap, zn)
+    return ap, 0

@@ -12,14 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import (
-    form_advance,
-    form_demand,
-    form_signal,
-    form_start,
-    metrics_close,
-    metrics_update,
-)
+from flexlab.sim.form_kernels import control_step, metrics_close
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["ModelPlant", "model_batch", "model_run"]
@@ -37,7 +30,7 @@ class ModelPlant(NamedTuple):
 def _model_one(P, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout, run, res
                ):  # pragma: no cover - compiled
     nx, ny = P.Ad.shape[1], P.C.shape[1]
-    p, m, ns = F.pos.shape[0], F.A.shape[1], F.Sz.shape[1]
+    p, m = F.pos.shape[0], F.A.shape[1]
     yr = np.empty(ny)
     y = np.empty(p)
     zero = np.zeros(p)
@@ -47,47 +40,17 @@ def _model_one(P, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout
     acc = np.zeros(7)
     state = np.full(1, -1, dtype=np.int64)
     done, stop, kind = n, -1, 0
-    vmax = limit[ny]
     for k in range(n):
-        bad = False
         for i in range(ny):
             a = 0.0
             for j in range(nx):
                 a += P.C[v, i, j] * x[j]
             yr[i] = a
-            if not (np.isfinite(a) and abs(a) <= limit[i]):
-                bad = True
-        if rec:
-            for i in range(ny):
-                rec_y[k, i] = yr[i]
-        if bad:
-            done, stop, kind = k + 1, k, 1
-            if rec:
-                rec_a[k] = 0.0
-                rec_u[k] = np.nan
-                for s in range(ns):
-                    rec_s[k, s] = np.nan
+        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
+                                z, zn, acc, state, mout, run)
+        if kind:
+            done, stop = k + 1, k
             break
-        for i in range(p):
-            if k == 0 and F.zero[i]:
-                zero[i] = yr[F.pos[i]]
-            y[i] = yr[F.pos[i]] - zero[i]
-        if k == 0:
-            form_start(F, c, y, z)
-        u = form_demand(F, c, k, z, y)
-        ok = np.isfinite(u)
-        ap = min(max(u, -vmax), vmax) if ok else 0.0
-        if rec:
-            rec_u[k] = u
-            rec_a[k] = ap
-            for s in range(ns):
-                rec_s[k, s] = form_signal(F, c, s, k, z, y)
-        if not ok:
-            done, stop, kind = k + 1, k, 2
-            break
-        if M.win.shape[0] > 0:
-            metrics_update(M, acc, state, k, yr, u, mout, run)
-        form_advance(F, c, k, z, y, ap, zn)
         for i in range(nx):
             a = 0.0
             for j in range(nx):

@@ -15,14 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import (
-    form_advance,
-    form_demand,
-    form_signal,
-    form_start,
-    metrics_close,
-    metrics_update,
-)
+from flexlab.sim.form_kernels import control_step, metrics_close
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["LinearExperiment", "LinearPlant", "linear_batch", "linear_run"]
@@ -134,7 +127,7 @@ def linear_sense(P, v, x, out):  # pragma: no cover - compiled
 @jit()
 def _linear_one(P, E, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout, run,
                 res, hits):  # pragma: no cover - compiled
-    p, m, ns = F.pos.shape[0], F.A.shape[1], F.Sz.shape[1]
+    p, m = F.pos.shape[0], F.A.shape[1]
     ny = 2
     yr = np.empty(ny)
     y = np.empty(p)
@@ -147,41 +140,11 @@ def _linear_one(P, E, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, 
     done, stop, kind = n, -1, 0
     for k in range(n):
         linear_sense(P, v, x, yr)
-        bad = False
-        for i in range(ny):
-            if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
-                bad = True
-        if rec:
-            for i in range(ny):
-                rec_y[k, i] = yr[i]
-        if bad:
-            done, stop, kind = k + 1, k, 1
-            if rec:
-                rec_a[k] = 0.0
-                rec_u[k] = np.nan
-                for s in range(ns):
-                    rec_s[k, s] = np.nan
+        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
+                                z, zn, acc, state, mout, run)
+        if kind:
+            done, stop = k + 1, k
             break
-        for i in range(p):
-            if k == 0 and F.zero[i]:
-                zero[i] = yr[F.pos[i]]
-            y[i] = yr[F.pos[i]] - zero[i]
-        if k == 0:
-            form_start(F, c, y, z)
-        u = form_demand(F, c, k, z, y)
-        ok = np.isfinite(u)
-        ap = min(max(u, -limit[ny]), limit[ny]) if ok else 0.0
-        if rec:
-            rec_u[k] = u
-            rec_a[k] = ap
-            for s in range(ns):
-                rec_s[k, s] = form_signal(F, c, s, k, z, y)
-        if not ok:
-            done, stop, kind = k + 1, k, 2
-            break
-        if M.win.shape[0] > 0:
-            metrics_update(M, acc, state, k, yr, u, mout, run)
-        form_advance(F, c, k, z, y, ap, zn)
         linear_advance(P, v, E, E.first_sample + k, x, ap, xn, hits)
     metrics_close(acc, state, mout, run)
     res[run, 0], res[run, 1], res[run, 2] = done, stop, kind

@@ -21,14 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import (
-    form_advance,
-    form_demand,
-    form_signal,
-    form_start,
-    metrics_close,
-    metrics_update,
-)
+from flexlab.sim.form_kernels import control_step, metrics_close
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["LinkExperiment", "LinkPlant", "link_batch", "link_run"]
@@ -165,7 +158,7 @@ def link_advance(P, v, E, k_next, x, applied, work, torques):  # pragma: no cove
 def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a, rec_s,
               mout, run, res):  # pragma: no cover - compiled
     # one experiment: read, check, control, clip, record, advance (run_experiment's order)
-    p, m, ns = F.pos.shape[0], F.A.shape[1], F.Sz.shape[1]
+    p, m = F.pos.shape[0], F.A.shape[1]
     ny = 2
     yr = np.empty(ny)
     y = np.empty(p)
@@ -179,41 +172,11 @@ def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a
     done, stop, kind = n, -1, 0
     for k in range(n):
         link_sense(P, v, x, noise[nr, k], E.noise, yr)
-        bad = False
-        for i in range(ny):
-            if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
-                bad = True
-        if rec:
-            for i in range(ny):
-                rec_y[k, i] = yr[i]
-        if bad:
-            done, stop, kind = k + 1, k, 1
-            if rec:
-                rec_a[k] = 0.0
-                rec_u[k] = np.nan
-                for s in range(ns):
-                    rec_s[k, s] = np.nan
+        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
+                                z, zn, acc, state, mout, run)
+        if kind:
+            done, stop = k + 1, k
             break
-        for i in range(p):
-            if k == 0 and F.zero[i]:
-                zero[i] = yr[F.pos[i]]
-            y[i] = yr[F.pos[i]] - zero[i]
-        if k == 0:
-            form_start(F, c, y, z)
-        u = form_demand(F, c, k, z, y)
-        ok = np.isfinite(u)
-        ap = min(max(u, -limit[ny]), limit[ny]) if ok else 0.0
-        if rec:
-            rec_u[k] = u
-            rec_a[k] = ap
-            for s in range(ns):
-                rec_s[k, s] = form_signal(F, c, s, k, z, y)
-        if not ok:
-            done, stop, kind = k + 1, k, 2
-            break
-        if M.win.shape[0] > 0:
-            metrics_update(M, acc, state, k, yr, u, mout, run)
-        form_advance(F, c, k, z, y, ap, zn)
         link_advance(P, v, E, E.first_sample + k + 1, x, ap, work, torques)
     metrics_close(acc, state, mout, run)
     res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
@@ -299,36 +262,19 @@ def _link_group(P, E, F, M, x0, noise, variant, controller, n, limit, mout, res,
     ap = np.zeros(ng)
     for g in range(ng):
         res[r0 + g, 0], res[r0 + g, 1], res[r0 + g, 2] = n, -1, 0
+    no_rec2, no_rec1 = np.zeros((1, 2)), np.zeros(1)
     for k in range(n):
         for g in range(ng):
             if not active[g]:
                 continue
             v, c, r = vs[g], controller[r0 + g], r0 + g
             link_sense(P, v, X[g], noise[v if noise.shape[0] > 1 else 0, k], E.noise, yr)
-            bad = False
-            for i in range(2):
-                if not (np.isfinite(yr[i]) and abs(yr[i]) <= limit[i]):
-                    bad = True
-            if bad:
-                res[r, 0], res[r, 1], res[r, 2] = k + 1, k, 1
+            ap[g], kind = control_step(F, M, c, k, yr, limit, False, no_rec2, no_rec1, no_rec1,
+                                       no_rec2, y, zero[g], z[g], zn, acc[g], state[g:g + 1],
+                                       mout, r)
+            if kind:
+                res[r, 0], res[r, 1], res[r, 2] = k + 1, k, kind
                 active[g] = False
-                continue
-            for i in range(p):
-                if k == 0 and F.zero[i]:
-                    zero[g, i] = yr[F.pos[i]]
-                y[i] = yr[F.pos[i]] - zero[g, i]
-            if k == 0:
-                form_start(F, c, y, z[g])
-            u = form_demand(F, c, k, z[g], y)
-            if not np.isfinite(u):
-                res[r, 0], res[r, 1], res[r, 2] = k + 1, k, 2
-                active[g] = False
-                continue
-            ap[g] = min(max(u, -limit[2]), limit[2])
-            if M.win.shape[0] > 0:
-                sg = state[g:g + 1]
-                metrics_update(M, acc[g], sg, k, yr, u, mout, r)
-            form_advance(F, c, k, z[g], y, ap[g], zn)
         _advance_group(P, E, E.first_sample + k + 1, vs, X, ap, active, work, torques)
     for g in range(ng):
         metrics_close(acc[g], state[g:g + 1], mout, r0 + g)
