@@ -36,7 +36,8 @@ def robustness_report(result: RobustnessResult) -> Report:
                 caption="Distributions of the true parameters")
     r.heading("Worst cases")
     specs = result.specs
-    r.table(["twin seed", *[s.metric for s in specs], "largest value / limit", "failed"],
+    r.table(["twin seed", *[f"{s.key.replace('_', ' ')} ({s.unit})" for s in specs],
+             "largest value / limit", "failed"],
             [[w["twin_seed"], *[w[s.metric] for s in specs], w["worst_ratio_to_limit"],
               ", ".join(w["failed"]) or "none"] for w in d["worst_cases"]],
             caption="The units furthest beyond (or nearest to) a limit")
