@@ -215,3 +215,18 @@ def test_batch_metrics_equal_the_single_runs():
         assert res.max_abs_deflection[r] == pytest.approx(m.max_abs_deflection, abs=1e-12)
         assert res.max_abs_voltage_V[r] == pytest.approx(m.max_abs_voltage_V, abs=1e-9)
         assert res.steady_state_error[r] == pytest.approx(m.steady_state_error, abs=1e-12)
+
+
+def test_ctrl_c_during_a_compiled_run_keeps_the_loop_contract(monkeypatch):
+    from flexlab.rigs.loop import ExperimentInterrupted
+
+    rig = VirtualFlexibleJointRig(seed=1)
+
+    def interrupted(form, n, limits):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rig, "run_compiled", interrupted)
+    with pytest.raises(ExperimentInterrupted) as info:
+        run_experiment(rig, OpenLoop(np.ones(100)), duration_s=0.1, experiment="open_loop")
+    assert info.value.run.meta["stop_reason"] == "interrupted by the user; output set to 0 V"
+    assert rig.voltage_V == 0.0

@@ -141,7 +141,11 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         return rig_clock() if rig_clock is not None else k * dt
 
     controller.reset()
-    compiled = _run_compiled(rig, controller, n, experiment, prepare_options, limits)
+    try:
+        compiled = _run_compiled(rig, controller, n, experiment, prepare_options, limits)
+    except KeyboardInterrupt:  # during a compiled run: nothing recorded, motor at 0 V
+        stop_reason = "interrupted by the user; output set to 0 V"
+        raise ExperimentInterrupted(finish()) from None
     if compiled is not None:
         signals, stop_reason = compiled
         return finish(signals)
@@ -206,8 +210,10 @@ def _run_compiled(rig: Rig, controller: Controller, n: int, experiment: str,
         return None
     with rig:
         rig.prepare(experiment, **dict(prepare_options or {}))
-        result = runner(form, n, dict(limits.max_abs))
-        rig.write(0.0)
+        try:
+            result = runner(form, n, dict(limits.max_abs))
+        finally:
+            rig.write(0.0)
     if result is None:
         return None
     names = tuple(rig.sensor_names)
