@@ -215,6 +215,11 @@ def test_batch_metrics_equal_the_single_runs():
         assert res.max_abs_deflection[r] == pytest.approx(m.max_abs_deflection, abs=1e-12)
         assert res.max_abs_voltage_V[r] == pytest.approx(m.max_abs_voltage_V, abs=1e-9)
         assert res.steady_state_error[r] == pytest.approx(m.steady_state_error, abs=1e-12)
+    assert res.to_dict()["variant"] == res.variant.tolist()
+    with pytest.raises(ValueError, match="twins of one size"):
+        compiled.run_twin_batch([VirtualFlexibleLinkRig(seed=1),
+                                 VirtualFlexibleLinkRig(seed=1, n_modes=2)], forms[:1],
+                                windows=windows, signal="theta", deflection="alpha")
 
 
 def test_ctrl_c_during_a_compiled_run_keeps_the_loop_contract(monkeypatch):

@@ -74,6 +74,9 @@ def twin_plant(rigs: Sequence[Any]):
     kind = rigs[0].TWIN_KIND
     if any(r.TWIN_KIND != kind for r in rigs):
         raise ValueError("a batch needs rigs of one kind")
+    if any(r.sample_time_s != rigs[0].sample_time_s or np.shape(r._x) != np.shape(rigs[0]._x)
+           for r in rigs):
+        raise ValueError("a batch needs twins of one size (n_modes) and one sample time")
     if kind == "link":
         tps = [r.true_parameters for r in rigs]
         return twin_link.LinkPlant(
@@ -236,6 +239,13 @@ class TwinBatchResult:
     def runs(self) -> int:
         """Number of runs."""
         return int(self.variant.size)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Per-run metrics as lists (angles in radians), and the kernel time."""
+        keys = ("settling_time_s", "overshoot_percent", "steady_state_error",
+                "max_abs_deflection", "max_abs_voltage_V", "stopped_at", "variant",
+                "controller")
+        return {**{k: getattr(self, k).tolist() for k in keys}, "elapsed_s": self.elapsed_s}
 
 
 def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *,
