@@ -318,8 +318,11 @@ def _run_tasks(tasks: list[ChunkTask], scheduler: str | None, dask_local: bool,
         raise MissingDependencyError("running on a Dask cluster needs dask.distributed: "
                                      "pip install 'flexlab[dask]'") from exc
     if dask_local:
+        import logging
+
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=dask_processes,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
+                          dashboard_address=None, silence_logs=logging.CRITICAL
+                          ) as cluster, Client(cluster) as client:
             return client.gather(client.map(simulate_chunk, tasks, pure=False)), \
                 f"dask LocalCluster (2 workers, {'processes' if dask_processes else 'threads'})"
     try:
