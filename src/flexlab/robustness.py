@@ -267,7 +267,8 @@ def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
 
     mod, setup, t, form = _setup(task.lab, task.gain, task.partial)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
-                                       band=setup.settling_band)
+                                       band=setup.settling_band,
+                                       band_rule=getattr(setup, "band_rule", "step"))
     rigs = [_make_rig(task.lab, _draw(task.lab, task.seed, task.first + i, task.distributions))
             for i in range(task.count)]
     res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position,
