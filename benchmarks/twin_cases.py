@@ -173,7 +173,7 @@ def case_robustness(p: Problem, s: Settings) -> list[Row]:
     runs = 1000 if s.quick else 2000
     K = tuple(p.K)
     rows = []
-    local = run_robustness(link_lab.LAB_ID, runs=runs, seed=0, gain=K)
+    local = run_robustness(link_lab.LAB.id, runs=runs, seed=0, gain=K)
     rows.append(Row(name, f"local, compiled twin, {runs} runs", "flexlab",
                     Timing(local.elapsed_s / runs, local.elapsed_s / runs, 1, runs,
                            local.elapsed_s),
@@ -184,7 +184,7 @@ def case_robustness(p: Problem, s: Settings) -> list[Row]:
     except ImportError:
         return rows
     for processes in (True, False):
-        d = run_robustness(link_lab.LAB_ID, runs=runs, seed=0, gain=K, dask_local=True,
+        d = run_robustness(link_lab.LAB.id, runs=runs, seed=0, gain=K, dask_local=True,
                            dask_processes=processes)
         same = all(np.array_equal(d.values[k], v) for k, v in local.values.items())
         rows.append(Row(name, f"{d.scheduler}, {runs} runs (cluster start included)",

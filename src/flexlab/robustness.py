@@ -17,7 +17,7 @@ Examples
 --------
 >>> study = run_robustness("rotary-flexible-joint", runs=4, seed=10)
 >>> study.runs, sorted(study.pass_fraction)[0]
-(4, 'link_deflection')
+(4, 'deflection')
 """
 
 from __future__ import annotations
@@ -33,47 +33,47 @@ from typing import Any
 import numpy as np
 
 from flexlab.errors import DataError, DesignError, MissingDependencyError, ParameterError
-from flexlab.units import DEG_PER_RAD
 
-__all__ = ["LABS", "ChunkTask", "RobustnessResult", "default_gain", "gain_from_results",
-           "load_distributions", "run_robustness", "simulate_chunk"]
+__all__ = ["ChunkTask", "RobustnessResult", "default_gain", "gain_from_results",
+           "load_distributions", "robustness_labs", "run_robustness", "simulate_chunk"]
 
-#: Labs a study can run on (their tracking controller has a linear form).
-LABS = ("rotary-flexible-link", "rotary-flexible-joint")
 #: Runs per chunk: one compiled batch (and one Dask task).
 CHUNK_RUNS = 500
 _DIST_KINDS = ("uniform", "normal", "value")
 
 
-def _lab_module(lab: str):
-    if lab == "rotary-flexible-link":
-        from flexlab.labs import rotary_flexible_link as mod
-    elif lab == "rotary-flexible-joint":
-        from flexlab.labs import rotary_flexible_joint as mod
-    elif lab == "linear-flexible-joint":
-        raise DesignError("a robustness study needs the lab's tracking controller in linear form; "
-                          "the linear flexible joint's (conditional integration, reset on each "
-                          "setpoint step) is not linear: study rotary-flexible-link or "
-                          "rotary-flexible-joint")
-    else:
-        raise DesignError(f"unknown lab {lab!r}; robustness studies run on {', '.join(LABS)}")
-    return mod
+def _lab(lab_id: str):
+    """The lab (through the registry); one whose tracking controller has no linear form
+    cannot be studied on the compiled twin."""
+    from flexlab.labs.registry import load_lab
+    from flexlab.rigs.loop import linear_form_of
+
+    lab = load_lab(lab_id)
+    setup = lab.config_type().tracking_setup()
+    n = int(round(setup.duration_s / 1e-3))
+    model = lab.linear_model(lab.nominal_parameters())
+    probe = lab.runtime_controller(np.zeros(model.n_states), setup.setpoint_samples(1e-3),
+                                   sample_time_s=1e-3)
+    if linear_form_of(probe, n) is None:
+        raise DesignError(f"a robustness study runs the lab's tracking controller compiled, "
+                          f"which needs it in linear form; {lab.id}'s has nonlinear options "
+                          f"({probe.describe().get('type', type(probe).__name__)})")
+    return lab
 
 
-def _parameter_class(lab: str):
-    if lab == "rotary-flexible-link":
-        from flexlab.rigs.virtual_link import TwinParameters
-        return TwinParameters
-    from flexlab.rigs.virtual_joint import JointTwinParameters
-    return JointTwinParameters
+def robustness_labs() -> tuple[str, ...]:
+    """The labs a study can run on (their tracking controller has a linear form)."""
+    from flexlab.errors import FlexlabError
+    from flexlab.labs.registry import LABS
 
-
-def _make_rig(lab: str, tp):
-    if lab == "rotary-flexible-link":
-        from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
-        return VirtualFlexibleLinkRig(seed=tp.seed, true_parameters=tp)
-    from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
-    return VirtualFlexibleJointRig(seed=tp.seed, true_parameters=tp)
+    out = []
+    for lab_id in LABS:
+        try:
+            _lab(lab_id)
+        except FlexlabError:
+            continue
+        out.append(lab_id)
+    return tuple(out)
 
 
 # --- inputs -------------------------------------------------------------------------------------
@@ -115,8 +115,7 @@ def load_distributions(path: str | Path, lab: str) -> dict[str, dict[str, Any]]:
 
 def check_distributions(dists: Mapping[str, Any], lab: str) -> dict[str, dict[str, Any]]:
     """Validate ``{name: {kind: args}}`` for ``lab``'s twin (see :func:`load_distributions`)."""
-    _lab_module(lab)
-    cls = _parameter_class(lab)
+    cls = type(_lab(lab).draw_twin_parameters(0))
     scalar = {f.name for f in dataclasses.fields(cls)
               if f.name not in ("seed", "zeta", "encoder_phase")}
     if not isinstance(dists, Mapping) or not dists:
@@ -163,31 +162,11 @@ def gain_from_results(path: str | Path) -> tuple[str, np.ndarray]:
 
 
 def default_gain(lab: str) -> tuple[np.ndarray, str]:
-    """The lab's default design on its nominal parameters, and how it was found.
-
-    The link: the tuner's robust LQR on the catalog model (as ``flexlab run`` does on
-    the identified one); the joint: the workbook's pole placement.
-    """
-    mod = _lab_module(lab)
-    params = mod.nominal_parameters()
-    model = mod.linear_model(params)
-    if lab == "rotary-flexible-link":
-        from flexlab.design.lqr import lqr
-        from flexlab.design.tune import tune
-
-        problem = mod.tuning_problem(params)
-        tuning = None
-        for margin in (mod.TUNING_MARGIN, *mod.TUNING_FALLBACK_MARGINS):
-            tuning = tune(problem, margin=margin, criterion="robust")
-            if tuning.passed:
-                break
-        design = lqr(model, Q=np.diag(tuning.q), R=tuning.r)
-        return design.gain, f"tuned LQR on the nominal model ({tuning.rule})"
-    from flexlab.design.place import place
-
-    config = mod.LabConfig()
-    return place(model, poles=config.desired_poles()).gain, \
-        "pole placement on the nominal model (workbook 001 sec. 3.2)"
+    """The lab's default design on its nominal parameters, and how it was found
+    (``Lab.default_design``, as ``flexlab run`` designs on the identified model)."""
+    contract = _lab(lab)
+    design = contract.default_design(contract.nominal_parameters())
+    return design.gain, f"{design.rule} (on the nominal model)"
 
 
 # --- the runs -----------------------------------------------------------------------------------
@@ -204,9 +183,8 @@ class ChunkTask:
     distributions: Mapping[str, Any] = field(default_factory=dict)
 
 
-def _draw(lab: str, seed: int, index: int, dists: Mapping[str, Any]):
-    cls = _parameter_class(lab)
-    tp = cls.draw(seed + index)
+def _draw(lab, seed: int, index: int, dists: Mapping[str, Any]):
+    tp = lab.draw_twin_parameters(seed + index)
     if not dists:
         return tp
     rng = np.random.default_rng([seed, index, 0x524F42])
@@ -222,25 +200,14 @@ def _draw(lab: str, seed: int, index: int, dists: Mapping[str, Any]):
                              f"unit: {exc}") from None
 
 
-def _setup(lab: str, gain, partial: bool):
+def _setup(lab, gain, partial: bool):
     """The lab's tracking setup and the controller form of its full/partial-state stage."""
-    from flexlab.control.observer import HighGainObserver
-    from flexlab.control.state_feedback import StateFeedback
-    from flexlab.signals import sample_times
-
-    mod = _lab_module(lab)
-    config = mod.LabConfig()
-    setup = config.tracking_setup()
-    t = sample_times(setup.duration_s, 1e-3)
-    if lab == "rotary-flexible-link":
-        kw = {"derivative_cutoff_rad_s": config.derivative_cutoff_rad_s,
-              "zero_at_start": ("alpha",)}
-    else:
-        kw = {"velocity_estimators": [HighGainObserver(sample_time_s=1e-3, cutoff_rad_s=c)
-                                      for c in config.observer_cutoff_rad_s]}
-    ctrl = StateFeedback(gain, positions=("theta", "alpha"), setpoint=setup.setpoint(t),
-                         sample_time_s=1e-3, partial=partial, **kw)
-    return mod, setup, t, ctrl.linear_form(t.size)
+    setup = lab.config_type().tracking_setup()
+    sp = setup.setpoint_samples(1e-3)
+    ctrl = lab.runtime_controller(np.asarray(gain, dtype=float), sp, sample_time_s=1e-3,
+                                  partial=partial)
+    t = np.arange(sp.size) * 1e-3
+    return setup, t, ctrl.linear_form(sp.size)
 
 
 def _one_blas_thread():
@@ -265,17 +232,22 @@ def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     from flexlab.rigs.compiled import run_twin_batch
     from flexlab.sim.engine import MetricWindows
 
-    mod, setup, t, form = _setup(task.lab, task.gain, task.partial)
+    lab = _lab(task.lab)
+    setup, t, form = _setup(lab, task.gain, task.partial)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
                                        band=setup.settling_band,
                                        band_rule=getattr(setup, "band_rule", "step"))
-    rigs = [_make_rig(task.lab, _draw(task.lab, task.seed, task.first + i, task.distributions))
-            for i in range(task.count)]
-    res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position,
-                         deflection=setup.deflection, limits=dict(setup.limits.max_abs))
+    rigs = []
+    for i in range(task.count):
+        tp = _draw(lab, task.seed, task.first + i, task.distributions)
+        rigs.append(lab.make_virtual_rig(tp.seed, true_parameters=tp))
+    res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position.signal,
+                         deflection=setup.deflection.signal, limits=dict(setup.limits.max_abs))
     return {"settling_time_s": res.settling_time_s, "overshoot_percent": res.overshoot_percent,
-            "max_abs_link_deflection_deg": res.max_abs_deflection * DEG_PER_RAD,
-            "max_abs_voltage_V": res.max_abs_voltage_V, "stopped_at": res.stopped_at}
+            setup.deflection_key: res.max_abs_deflection * setup.deflection.scale,
+            "max_abs_voltage_V": res.max_abs_voltage_V,
+            setup.error_key: np.abs(res.steady_state_error) * setup.position.scale,
+            "stopped_at": res.stopped_at}
 
 
 def _one_numba_thread() -> None:
@@ -383,7 +355,7 @@ class RobustnessResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The study for results files and ``--json`` (no per-run arrays)."""
-        from flexlab.labs.common import json_ready
+        from flexlab.jsonio import json_ready
 
         frac = self.pass_fraction
         specs = {}
@@ -417,7 +389,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     Parameters
     ----------
     lab : str
-        ``rotary-flexible-link`` or ``rotary-flexible-joint``.
+        A lab whose tracking controller has a linear form (:func:`robustness_labs`).
     runs : int
         Number of twin units.
     seed : int
@@ -449,7 +421,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     """
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
-    mod = _lab_module(lab)
+    contract = _lab(lab)
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise DesignError(f"--runs must be a positive integer; got {runs!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -460,9 +432,10 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
         K, design = default_gain(lab)
     else:
         K, design = np.asarray(gain, dtype=float).ravel(), "given"
-        if K.size != 4 or not np.all(np.isfinite(K)):
-            raise DesignError(f"the gain needs 4 finite entries (theta, alpha, theta_dot, "
-                              f"alpha_dot); got {list(np.asarray(gain).ravel())}")
+        states = contract.linear_model(contract.nominal_parameters()).states
+        if K.size != len(states) or not np.all(np.isfinite(K)):
+            raise DesignError(f"the gain needs {len(states)} finite entries "
+                              f"({', '.join(states)}); got {list(np.asarray(gain).ravel())}")
     step = max(1, int(chunk_runs))
     tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
                        bool(partial), dists) for i in range(0, runs, step)]
@@ -473,5 +446,6 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     values = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     stopped = values.pop("stopped_at")
     return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K), design,
-                            bool(partial), dists, tuple(mod.SPECS), values, stopped,
+                            bool(partial), dists,
+                            tuple(contract.config_type().tracking_setup().specs), values, stopped,
                             time.perf_counter() - t0, where)

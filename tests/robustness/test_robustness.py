@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-from flexlab.labs.common import run_tracking
 
 from flexlab.errors import DataError, DesignError, ParameterError
 from flexlab.labs import rotary_flexible_link as link_lab
@@ -12,6 +11,7 @@ from flexlab.report.robustness import write_robustness_report
 from flexlab.rigs.virtual_link import TwinParameters, VirtualFlexibleLinkRig
 from flexlab.robustness import gain_from_results, load_distributions, run_robustness
 from flexlab.sim.jit import have_numba
+from flexlab.tracking import run_tracking
 
 pytestmark = pytest.mark.skipif(not have_numba(), reason="studies run on the compiled twin")
 K = (14.0, -30.0, 1.2, 0.45)
@@ -25,16 +25,16 @@ def study():
 def test_a_run_is_the_lab_stage_on_that_twin_seed(study):
     # run 2 of a study with seed 20 is the twin unit of seed 22, tracked as the lab does
     config = link_lab.LabConfig()
-    stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=22), np.array(K),
-                         config.tracking_setup(), positions=("theta", "alpha"),
-                         zero_at_start=("alpha",),
-                         derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
+    setup = config.tracking_setup()
+    controller = link_lab.feedback(np.array(K), setup, sample_time_s=1e-3,
+                                   derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
+    stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=22), controller, setup)
     d = stage.to_dict()
-    for key in ("settling_time_s", "overshoot_percent", "max_abs_link_deflection_deg",
+    for key in ("settling_time_s", "overshoot_percent", "max_abs_deflection_deg",
                 "max_abs_voltage_V"):
         assert study.values[key][2] == pytest.approx(d[key], abs=1e-9), key
     frac = study.pass_fraction
-    assert set(frac) == {"settling_time", "overshoot", "link_deflection", "voltage"}
+    assert set(frac) == {"settling_time", "overshoot", "deflection", "voltage"}
     v = study.values["settling_time_s"]
     assert frac["settling_time"] == pytest.approx(np.mean(v <= 0.5))
 
@@ -70,8 +70,8 @@ def test_distributions_from_a_toml_file(tmp_path):
     assert res.to_dict()["distributions"] == dists
     # the drawn stiffness replaces the twin's: softer units deflect more than the defaults
     base = run_robustness("rotary-flexible-link", runs=3, seed=0, gain=K)
-    assert np.all(res.values["max_abs_link_deflection_deg"]
-                  != base.values["max_abs_link_deflection_deg"])
+    assert np.all(res.values["max_abs_deflection_deg"]
+                  != base.values["max_abs_deflection_deg"])
     f.write_text("[parameters.stiffness]\nuniform = [1, 2]\n")
     with pytest.raises(ParameterError, match="unknown twin parameter 'stiffness'"):
         load_distributions(f, "rotary-flexible-link")

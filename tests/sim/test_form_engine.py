@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from flexlab.labs.common import run_tracking
 
 from flexlab.control.observer import HighGainObserver
 from flexlab.control.state_feedback import StateFeedback
@@ -13,6 +12,7 @@ from flexlab.signals import sample_times
 from flexlab.sim.engine import MetricWindows, tracking_engine
 from flexlab.sim.form_engine import FormEngine
 from flexlab.sim.jit import have_numba
+from flexlab.tracking import run_tracking
 
 pytestmark = pytest.mark.skipif(not have_numba(), reason="the form engine is compiled")
 POS = ("theta", "alpha")
@@ -59,9 +59,11 @@ def test_observer_forms_equal_the_python_loop(case):
     res = FormEngine(models[1], sample_time_s=1e-3).run([ctrl.linear_form(t.size)], windows=win,
                                                          signal="theta", deflection="alpha")
     est = [HighGainObserver(sample_time_s=1e-3, cutoff_rad_s=c) for c in (314.0, 60.0)]
-    stage = run_tracking("s", LinearModelRig(models[1], lab=lab.LAB_ID, compiled=False), gain,
-                         setup, positions=POS, zero_at_start=("alpha",),
-                         derivative_cutoff_rad_s=CUT, velocity_estimators=est)
+    python_ctrl = StateFeedback(gain, positions=POS, setpoint=setup.setpoint_samples(1e-3),
+                                sample_time_s=1e-3, zero_at_start=("alpha",),
+                                derivative_cutoff_rad_s=CUT, velocity_estimators=est)
+    stage = run_tracking("s", LinearModelRig(models[1], lab=lab.LAB.id, compiled=False),
+                         python_ctrl, setup)
     m = stage.metrics
     assert res.settling_time_s[0, 0] == pytest.approx(m.settling_time_s, abs=1e-9)
     assert res.overshoot_percent[0, 0] == pytest.approx(m.overshoot_percent, abs=1e-9)

@@ -120,7 +120,7 @@ class Lab:
     oscillating_body : callable
         ``(params) -> OscillatingBody``: what the identification experiment swings.
     make_virtual_rig : callable
-        ``(seed, sample_time_s=1e-3) -> Rig``: the digital twin.
+        ``(seed, sample_time_s=1e-3, *, true_parameters=None) -> Rig``: the digital twin.
     real_rig_factory : callable
         ``() -> (() -> Rig)``: the real rig's factory, after checking the SDK is there
         (raises a one-line error when it is not, or when the lab has no real rig yet).
@@ -135,6 +135,13 @@ class Lab:
     default_design : callable
         ``(params) -> LabDesign``: the design the procedure makes on a model with
         ``params``, and the lab's runtime controller for it (no experiment).
+    runtime_controller : callable
+        ``(gain, setpoint, *, sample_time_s, max_voltage_V=10, partial=False,
+        integral_gain=0.0) -> controller``: the controller the lab runs on its rigs for a
+        gain (its velocity estimates, zeroing and integral action).
+    draw_twin_parameters : callable
+        ``(seed) -> parameters``: the true parameters of the twin unit of ``seed`` (what
+        ``make_virtual_rig(seed, true_parameters=...)`` takes).
     reference_states : tuple of str
         The states the setpoint enters (``x_d = r * sum(e_i)``).
     tuning_problem : callable, optional
@@ -168,6 +175,8 @@ class Lab:
     build_report: Callable[..., Any]
     default_design: Callable[[ParameterSet], Any]
     reference_states: tuple[str, ...]
+    runtime_controller: Callable[..., Any]
+    draw_twin_parameters: Callable[[int], Any]
     tuning_problem: Callable[..., Any] | None = None
     simulate_design: Callable[..., dict[str, Any]] | None = None
     beam_parameters: Callable[[], ParameterSet] | None = None

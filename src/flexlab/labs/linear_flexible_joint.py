@@ -180,11 +180,31 @@ def real_rig_factory() -> Callable[[], Rig]:
                    "(--rig virtual), or record the free response and use 'flexlab identify'")
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3) -> Rig:
-    """The virtual twin of the IP02 + LFJC-E."""
+def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
+    """The virtual twin of the IP02 + LFJC-E (its unit drawn from ``seed``)."""
     from flexlab.rigs.virtual_linear import VirtualLinearFlexibleJointRig
 
-    return VirtualLinearFlexibleJointRig(seed=seed, sample_time_s=sample_time_s)
+    return VirtualLinearFlexibleJointRig(seed=seed, sample_time_s=sample_time_s,
+                                         true_parameters=true_parameters)
+
+
+def draw_twin_parameters(seed: int):
+    """The true parameters of the twin unit of ``seed``."""
+    from flexlab.rigs.virtual_linear import LinearTwinParameters
+
+    return LinearTwinParameters.draw(seed)
+
+
+def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
+                       partial: bool = False, integral_gain: float = 0.0,
+                       config: LinearFlexibleJointConfig | None = None
+                       ) -> IntegralStateFeedback:
+    """The lab's tracking controller for ``gain`` (LQR, or LQI with ``integral_gain``)."""
+    if partial:
+        raise DesignError("the linear flexible joint has no partial-state feedback stage")
+    return feedback(gain, config or LinearFlexibleJointConfig(), sample_time_s=sample_time_s,
+                    max_voltage_V=max_voltage_V, setpoint=setpoint,
+                    integral_gain=integral_gain, reset_on_setpoint_change=True)
 
 
 def feedback(gain, config: LinearFlexibleJointConfig, *, sample_time_s: float,
@@ -209,8 +229,8 @@ def default_design(params: ParameterSet) -> LabDesign:
 
     def factory(setpoint, dt, vmax, with_integral):
         gain, ki = (integral.gain, integral.Ki) if with_integral else (design.gain, 0.0)
-        return feedback(gain, config, sample_time_s=dt, max_voltage_V=vmax, setpoint=setpoint,
-                        integral_gain=ki, reset_on_setpoint_change=True)
+        return runtime_controller(gain, setpoint, sample_time_s=dt, max_voltage_V=vmax,
+                                  integral_gain=ki, config=config)
 
     cut = tuple(float(c) for c in config.derivative_cutoff_rad_s)
     return LabDesign(LAB.id, params, model, design, factory, lqi=integral,
@@ -424,7 +444,8 @@ LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
           procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
           build_report=_build_report, default_design=default_design,
-          reference_states=REFERENCE_STATES, simulate_design=simulate_design,
+          reference_states=REFERENCE_STATES, runtime_controller=runtime_controller,
+          draw_twin_parameters=draw_twin_parameters, simulate_design=simulate_design,
           frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
           "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
           "0, 0], not analysed yet")

@@ -168,11 +168,19 @@ def real_rig_factory() -> Callable[[], Rig]:
         "(--rig virtual)")
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3) -> Rig:
-    """The virtual twin of the rotary flexible joint."""
+def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
+    """The virtual twin of the rotary flexible joint (its unit drawn from ``seed``)."""
     from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
 
-    return VirtualFlexibleJointRig(seed=seed, sample_time_s=sample_time_s)
+    return VirtualFlexibleJointRig(seed=seed, sample_time_s=sample_time_s,
+                                   true_parameters=true_parameters)
+
+
+def draw_twin_parameters(seed: int):
+    """The true parameters of the twin unit of ``seed``."""
+    from flexlab.rigs.virtual_joint import JointTwinParameters
+
+    return JointTwinParameters.draw(seed)
 
 
 class SweepTracker:
@@ -230,6 +238,17 @@ def controller(gain, setpoint, *, sample_time_s: float, cutoff_rad_s, partial: b
                          partial=partial, velocity_estimators=estimators)
 
 
+def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
+                       partial: bool = False, integral_gain: float = 0.0,
+                       config: RotaryFlexibleJointConfig | None = None) -> StateFeedback:
+    """The lab's controller for ``gain``: high-gain observers at the configured cut-offs."""
+    if integral_gain:
+        raise DesignError("the rotary flexible joint's controller has no integral action")
+    cut = (config or RotaryFlexibleJointConfig()).observer_cutoff_rad_s
+    return controller(gain, setpoint, sample_time_s=sample_time_s, cutoff_rad_s=cut,
+                      partial=partial)
+
+
 def default_design(params: ParameterSet) -> LabDesign:
     """The design of :func:`run_lab` on a model with ``params``: the configured poles."""
     config = RotaryFlexibleJointConfig()
@@ -238,7 +257,7 @@ def default_design(params: ParameterSet) -> LabDesign:
     cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
 
     def factory(setpoint, dt, vmax, integral):
-        return controller(placed.gain, setpoint, sample_time_s=dt, cutoff_rad_s=cut)
+        return runtime_controller(placed.gain, setpoint, sample_time_s=dt, config=config)
 
     return LabDesign(LAB.id, params, model, placed, factory,
                      rule=f"poles placed: zeta {config.zeta:g}, wn {config.wn:g} rad/s, extra "
@@ -400,4 +419,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
           procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
           build_report=_build_report, default_design=default_design,
-          reference_states=("theta",), frequency_analysis=True)
+          reference_states=("theta",), runtime_controller=runtime_controller,
+          draw_twin_parameters=draw_twin_parameters, frequency_analysis=True)

@@ -24,6 +24,7 @@ import numpy as np
 from flexlab.analysis.specs import Spec
 from flexlab.control.state_feedback import OpenLoop, StateFeedback
 from flexlab.design.lqr import diagonal_weights, lqr
+from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
@@ -229,11 +230,30 @@ def real_rig_factory() -> Callable[[], Rig]:
     return QuanserRig
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3) -> Rig:
-    """The virtual twin of the rotary flexible link."""
+def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
+    """The virtual twin of the rotary flexible link (its unit drawn from ``seed``)."""
     from flexlab.rigs.virtual_link import VirtualFlexibleLinkRig
 
-    return VirtualFlexibleLinkRig(seed=seed, sample_time_s=sample_time_s)
+    return VirtualFlexibleLinkRig(seed=seed, sample_time_s=sample_time_s,
+                                  true_parameters=true_parameters)
+
+
+def draw_twin_parameters(seed: int):
+    """The true parameters of the twin unit of ``seed``."""
+    from flexlab.rigs.link_parameters import TwinParameters
+
+    return TwinParameters.draw(seed)
+
+
+def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
+                       partial: bool = False, integral_gain: float = 0.0,
+                       config: RotaryFlexibleLinkConfig | None = None) -> StateFeedback:
+    """The lab's controller for ``gain`` with the configuration's velocity filters."""
+    if integral_gain:
+        raise DesignError("the rotary flexible link's controller has no integral action")
+    cut = (config or RotaryFlexibleLinkConfig()).derivative_cutoff_rad_s
+    return controller(gain, setpoint, sample_time_s=sample_time_s,
+                      derivative_cutoff_rad_s=cut, partial=partial)
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
@@ -298,7 +318,7 @@ def default_design(params: ParameterSet) -> LabDesign:
     gain = part.design.gain
 
     def factory(setpoint, dt, vmax, integral):
-        return controller(gain, setpoint, sample_time_s=dt, derivative_cutoff_rad_s=cut)
+        return runtime_controller(gain, setpoint, sample_time_s=dt, config=config)
 
     return LabDesign(LAB.id, params, model, part.design, factory,
                      rule=part.details["weights"]["rule"], reference_states=("theta",),
@@ -402,5 +422,6 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_meth
           real_rig_factory=real_rig_factory, procedure=run_lab, check_config=check_config,
           summary_lines=summary_lines, build_report=_build_report,
           default_design=default_design, reference_states=("theta",),
+          runtime_controller=runtime_controller, draw_twin_parameters=draw_twin_parameters,
           tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
           frequency_analysis=True)

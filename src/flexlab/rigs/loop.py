@@ -212,8 +212,12 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
 
     controller.reset()
     with stop_signals() as stop:  # SIGINT, SIGTERM, SIGHUP: a flag read every sample
-        compiled = None if sink is not None else _run_compiled(
-            rig, controller, n, experiment, prepare_options, limits)
+        try:
+            compiled = None if sink is not None else _run_compiled(
+                rig, controller, n, experiment, prepare_options, limits)
+        except KeyboardInterrupt:  # raised inside a compiled run: nothing recorded, 0 V
+            stop.set(getattr(sys.exc_info()[1], "signum", signal.SIGINT))
+            raise interrupted(stop) from None
         if compiled is not None:
             signals, stop_reason = compiled
             if stop:  # a signal during the compiled run: the samples are kept
