@@ -149,6 +149,10 @@ class Lab:
         the first position).
     frequency_analysis_note : str
         Why it does not apply, when it does not.
+    design_space : callable, optional
+        ``() -> DesignSpace`` (:mod:`flexlab.labs.design_space`): the lab's design method
+        as knobs with the workbook's starting values and a function that designs from
+        them (``flexlab studio``, :func:`flexlab.simulate` with knob values).
     """
 
     id: str
@@ -173,6 +177,7 @@ class Lab:
     beam_parameters: Callable[[], ParameterSet] | None = None
     frequency_analysis: bool = False
     frequency_analysis_note: str = ""
+    design_space: Callable[[], Any] | None = None
 
     def config_fields(self) -> tuple[str, ...]:
         """Names of the options :attr:`config_type` takes."""

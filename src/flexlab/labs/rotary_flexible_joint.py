@@ -388,6 +388,72 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
                          stages["full_state"], derivative, tuple(cut))})
 
 
+#: The velocity estimators the joint's controller offers (the lab's, then the comparison's).
+ESTIMATORS = ("high-gain observer", "filtered derivative")
+
+
+def plant_family(params: Mapping[str, float]) -> tuple[tuple[str, dict[str, float]], ...]:
+    """The uncertainty band's plants: ``Ks`` +-20 % and the twin's friction as ``Beq``.
+
+    ``Beq`` 0.007 is the twin's largest viscous friction; 0.027 adds its largest
+    load-gear Coulomb torque (0.02 N*m) counted as viscous friction at 1 rad/s.
+    """
+    ks, beq = float(params["Ks"]), float(params["Beq"])
+    return (("Ks -20 %", {"Ks": 0.8 * ks}), ("Ks +20 %", {"Ks": 1.2 * ks}),
+            (f"Beq {max(beq, 0.007):g}", {"Beq": max(beq, 0.007)}),
+            (f"Beq {max(beq, 0.027):g}", {"Beq": max(beq, 0.027)}))
+
+
+def design_space():
+    """Pole placement as knobs: zeta, wn and the two extra poles of workbook 001 sec. 3.1,
+    and the velocity estimator (the lab's high-gain observers or filtered derivatives)."""
+    from flexlab.labs.design_space import Choice, DesignSpace, Knob, state_feedback_design
+
+    def design(params, values, *, gain=None):
+        config = RotaryFlexibleJointConfig(zeta=values["zeta"], wn=values["wn"],
+                                           extra_poles=(values["p3"], values["p4"]))
+        model = linear_model(params)
+        if gain is None:
+            check_config(config)
+            made = place(model, poles=config.desired_poles())
+            rule = (f"poles placed: zeta {values['zeta']:g}, wn {values['wn']:g} rad/s, extra "
+                    f"{values['p3']:g}, {values['p4']:g}")
+        else:
+            made = state_feedback_design(model, gain)
+            rule = made.rule
+        cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
+        observers = values["estimator"] == ESTIMATORS[0]
+        k = made.gain
+
+        def factory(setpoint, dt, vmax, integral):
+            return controller(k, setpoint, sample_time_s=dt, cutoff_rad_s=cut,
+                              observers=observers)
+
+        return LabDesign(LAB.id, params, model, made, factory, rule=rule,
+                         reference_states=("theta",), control_law=CONTROL_LAW,
+                         controller={"positions": POSITIONS, "velocity": values["estimator"],
+                                     "cutoff_rad_s": cut, "zero_at_start": ()})
+
+    start = RotaryFlexibleJointConfig()
+    knobs = (Knob("zeta", "ζ (dominant pair)", start.zeta, 0.05, 0.99, group="poles",
+                  help="damping ratio of the dominant pair"),
+             Knob("wn", "ωn (dominant pair)", start.wn, 2.0, 80.0, unit="rad/s", group="poles",
+                  help="natural frequency of the dominant pair"),
+             Knob("p3", "third pole", start.extra_poles[0], -200.0, -1.0, unit="rad/s",
+                  group="poles", help="a real pole left of the dominant pair"),
+             Knob("p4", "fourth pole", start.extra_poles[1], -200.0, -1.0, unit="rad/s",
+                  group="poles", help="a real pole left of the dominant pair"))
+    return DesignSpace(
+        "pole placement", knobs, design,
+        choices=(Choice("estimator", "velocity estimate", ESTIMATORS, ESTIMATORS[0],
+                        help="how the controller estimates theta_dot and alpha_dot"),),
+        presets={"workbook (001 sec. 3.1)": {"zeta": start.zeta, "wn": start.wn,
+                                             "p3": start.extra_poles[0],
+                                             "p4": start.extra_poles[1]}},
+        plant_family=plant_family,
+        notes=("workbook 001 sec. 3.1: zeta 0.6, wn 20 rad/s, extra poles -30 and -40",))
+
+
 def _build_report(result: LabResult, **options):
     from flexlab.report.rotary_flexible_joint import build
 
@@ -400,4 +466,4 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
           procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
           build_report=_build_report, default_design=default_design,
-          reference_states=("theta",), frequency_analysis=True)
+          reference_states=("theta",), frequency_analysis=True, design_space=design_space)

@@ -390,6 +390,65 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
                      extras=vibration.parts())
 
 
+#: Bryson's maxima of lab 003 Part B (inside its suggested ranges: 0.05-0.1 rad, ~0.1 rad,
+#: ~1 rad/s, 0.4-0.6 rad/s, 0.8-1.2 V).
+BRYSON_MAXIMA = {"theta": 0.1, "alpha": 0.1, "theta_dot": 1.0, "alpha_dot": 0.5, "Vm": 1.0}
+
+
+def design_space():
+    """The LQR as knobs: q1..q4 and R, starting at workbook 000's ``Q = I, R = 1``.
+
+    The controller is the lab's (filtered derivatives, the gauge zeroed at the start);
+    the band's plants are :func:`tuning_family` with ``Ks`` +-20 % (the twin's spread).
+    """
+    from flexlab.design.bryson import bryson_weights
+    from flexlab.labs.design_space import DesignSpace, Knob, state_feedback_design
+
+    def design(params, values, *, gain=None):
+        model = linear_model(params)
+        q = [values[f"q{i}"] for i in range(1, 5)]
+        if gain is None:
+            Q, R = diagonal_weights(q, values["r"], 4)
+            made = lqr(model, Q=Q, R=R)
+            rule = f"LQR, Q = diag({', '.join(f'{v:g}' for v in q)}), R = {values['r']:g}"
+        else:
+            made = state_feedback_design(model, gain)
+            rule = made.rule
+        cut = tuple(float(c) for c in DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
+        k = made.gain
+
+        def factory(setpoint, dt, vmax, integral):
+            return controller(k, setpoint, sample_time_s=dt, derivative_cutoff_rad_s=cut)
+
+        return LabDesign(LAB.id, params, model, made, factory, rule=rule,
+                         reference_states=("theta",), control_law=CONTROL_LAW,
+                         controller={"positions": POSITIONS, "velocity": "filtered derivative",
+                                     "cutoff_rad_s": cut, "zero_at_start": ZERO_AT_START})
+
+    states = ("θ", "α", "θ̇", "α̇")
+    knobs = tuple(Knob(f"q{i}", f"q{i} ({s})", 1.0, 1e-2, 1e5, scale="log", group="Q",
+                       help=f"weight on {s} in the cost")
+                  for i, s in enumerate(states, start=1))
+    knobs += (Knob("r", "R (Vm)", 1.0, 1e-3, 1e3, scale="log", group="R",
+                   help="weight on the motor voltage in the cost"),)
+    bryson = bryson_weights(BRYSON_MAXIMA, states=("theta", "alpha", "theta_dot", "alpha_dot"),
+                            inputs=("Vm",))
+    presets = {
+        "workbook start (000: Q = I, R = 1)": {"q1": 1.0, "q2": 1.0, "q3": 1.0, "q4": 1.0,
+                                               "r": 1.0},
+        "Bryson (lab 003 Part B)": {**{f"q{i}": v for i, v in enumerate(bryson.q, start=1)},
+                                    "r": bryson.r},
+        "reference weights (the tuner's base)": {
+            **{f"q{i}": v for i, v in enumerate(DEFAULT_Q, start=1)}, "r": DEFAULT_R},
+    }
+    return DesignSpace(
+        "LQR", knobs, design, presets=presets,
+        plant_family=lambda params: tuning_family(params, ks_spread=0.2),
+        bryson_maxima=BRYSON_MAXIMA,
+        notes=("workbook 000 sec. 3.4.1 starts the LQR at Q = diag(1, 1, 1, 1), R = 1",
+               "Bryson's maxima: lab 003 Part B's suggested ranges"))
+
+
 def _build_report(result: LabResult, **options):
     from flexlab.report.rotary_flexible_link import build
 
@@ -403,4 +462,4 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_meth
           summary_lines=summary_lines, build_report=_build_report,
           default_design=default_design, reference_states=("theta",),
           tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
-          frequency_analysis=True)
+          frequency_analysis=True, design_space=design_space)
