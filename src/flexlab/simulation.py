@@ -247,6 +247,35 @@ def lab_design_of(lab, design=None, *, params=None) -> LabDesign:
     return space.make(params, {}, gain=np.asarray(design, dtype=float))
 
 
+#: Small caches of what does not change while only the gain does: the setpoint samples
+#: (the rate limiter is a Python loop) and the plant models.
+_SETPOINTS: OrderedDict = OrderedDict()
+_MODELS: OrderedDict = OrderedDict()
+_KEPT = 32
+
+
+def _cached(cache: OrderedDict, key, make):
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    value = cache[key] = make()
+    while len(cache) > _KEPT:
+        cache.popitem(last=False)
+    return value
+
+
+def _setpoint_samples(setup: TrackingSetup, sample_time_s: float) -> np.ndarray:
+    def make():
+        samples = np.asarray(setup.setpoint_samples(sample_time_s), dtype=float)
+        samples.flags.writeable = False
+        return samples
+
+    try:
+        return _cached(_SETPOINTS, (setup.setpoint, setup.duration_s, sample_time_s), make)
+    except TypeError:  # an unhashable setpoint: no cache
+        return make()
+
+
 def _plant_models(lab, base, plants) -> tuple[tuple[str, ...], tuple[LinearModel, ...]]:
     names, models = [], []
     for i, plant in enumerate(plants):
@@ -254,8 +283,9 @@ def _plant_models(lab, base, plants) -> tuple[tuple[str, ...], tuple[LinearModel
         if isinstance(plant, tuple) and len(plant) == 2 and isinstance(plant[0], str):
             label, plant = plant
         params = plant if hasattr(plant, "replace") else base.replace(**dict(plant))
+        key = (lab.id, tuple(sorted(params.as_dict().items())))
         names.append(label)
-        models.append(lab.linear_model(params))
+        models.append(_cached(_MODELS, key, lambda p=params: lab.linear_model(p)))
     return tuple(names), tuple(models)
 
 
@@ -300,7 +330,7 @@ def simulate_batch(lab, design=None, *, plants: Sequence[Any], params=None,
     names, models = _plant_models(lab, d.parameters, plants)
     if not models:
         return ()
-    samples = setup.setpoint_samples(sample_time_s)
+    samples = _setpoint_samples(setup, float(sample_time_s))
 
     def make_controller():
         return d.make_controller(samples, sample_time_s=sample_time_s,
