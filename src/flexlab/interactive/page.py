@@ -69,8 +69,7 @@ class KnobControl:
         lo, hi = (math.log10(knob.low), math.log10(knob.high)) if log else (knob.low, knob.high)
         self.slider = pn.widgets.FloatSlider(
             start=lo, end=hi, step=0.01 if log else (hi - lo) / 500, value=self._pos(value),
-            show_value=False, width=170, margin=(12, 4, 0, 8), css_classes=["knob-slider"],
-            name="")
+            show_value=False, width=170, margin=(12, 4, 0, 8), css_classes=["knob-slider"])
         self.entry = pn.widgets.FloatInput(value=float(value), width=95, margin=(4, 4),
                                            css_classes=["knob-entry"], format="0[.]0000")
         unit = f" [{knob.unit}]" if knob.unit else ""
@@ -273,7 +272,7 @@ class StudioPage(pn.viewable.Viewer):
         self.rig_status = pn.pane.HTML("", width=280)
         download = pn.widgets.FileDownload(
             callback=lambda: io.StringIO(s.log_csv()), filename=f"{s.lab.id}-tuning-log.csv",
-            label="Download the tuning log (CSV)", button_type="primary", width=280,
+            label="Download the tuning log (CSV)", width=280,
             css_classes=["log-download"])
         return pn.Column(pn.pane.HTML("<h3 style='margin:8px 0 0'>Rigs</h3>"),
                          pn.Row(self.seed, self.virtual), self.real, self.rig_note,
