@@ -7,8 +7,13 @@ import flexlab
 from flexlab.design.tuning_log import append_tuning_log
 from flexlab.errors import FlexlabError
 from flexlab.interactive.session import TuningSession, plot_stride
-from flexlab.interactive.view import band_columns, spec_rows, spec_segments, spec_table_html, \
-    trace_columns
+from flexlab.interactive.view import (
+    band_columns,
+    spec_rows,
+    spec_segments,
+    spec_table_html,
+    trace_columns,
+)
 from flexlab.labs.registry import load_lab
 from flexlab.tracking import run_tracking
 

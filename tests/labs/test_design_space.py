@@ -1,10 +1,10 @@
 """Every lab's design space (Lab.design_space): checked against independent designs."""
 
-import control
 import numpy as np
 import pytest
 import scipy.signal
 
+import control
 from flexlab.design.lqi import lqi
 from flexlab.errors import DesignError
 from flexlab.labs import LABS, load_lab
