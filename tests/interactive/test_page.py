@@ -52,5 +52,5 @@ def test_the_carts_inactive_knobs_are_disabled():
 def test_a_preset_sets_every_knob():
     page = StudioPage("rotary-flexible-link")
     page.controls["q1"].entry.value = 50.0
-    page._apply(page.session.apply_preset("workbook start (000: Q = I, R = 1)"), "preset")
+    page._do(lambda: page.session.apply_preset("workbook start (000: Q = I, R = 1)"), "preset")
     assert [page.controls[k].entry.value for k in ("q1", "q2", "q3", "q4", "r")] == [1.0] * 5

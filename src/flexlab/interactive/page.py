@@ -69,8 +69,8 @@ class KnobControl:
         lo, hi = (math.log10(knob.low), math.log10(knob.high)) if log else (knob.low, knob.high)
         self.slider = pn.widgets.FloatSlider(
             start=lo, end=hi, step=0.01 if log else (hi - lo) / 500, value=self._pos(value),
-            show_value=False, width=170, margin=(12, 4, 0, 8), css_classes=["knob-slider"])
-        self.entry = pn.widgets.FloatInput(value=float(value), width=95, margin=(4, 4),
+            show_value=False, width=150, margin=(12, 4, 0, 8), css_classes=["knob-slider"])
+        self.entry = pn.widgets.FloatInput(value=float(value), width=118, margin=(4, 4),
                                            css_classes=["knob-entry"], format="0[.]0000")
         unit = f" [{knob.unit}]" if knob.unit else ""
         self.label = pn.pane.HTML(f"<b>{knob.label}</b>{unit}", margin=(0, 8), width=280)
@@ -163,7 +163,7 @@ class StudioPage(pn.viewable.Viewer):
                                                   css_classes=[f"choice-{c.name}"])
                         for c in s.space.choices}
         for name, w in self.choices.items():
-            w.param.watch(lambda e, n=name: self._apply(s.set(**{n: e.new}), n), "value")
+            w.param.watch(lambda e, n=name: self._do(lambda: s.set(**{n: e.new}), n), "value")
         self.status = pn.pane.HTML("", css_classes=["status"], stylesheets=[CSS],
                                    sizing_mode="stretch_width")
         self.gain = pn.pane.HTML("", sizing_mode="stretch_width")
@@ -171,6 +171,8 @@ class StudioPage(pn.viewable.Viewer):
         self.log_view = pn.pane.HTML("", stylesheets=[CSS], sizing_mode="stretch_width")
         self._build_plots()
         self.layout = pn.Row(self._sidebar(), self._main(), sizing_mode="stretch_width")
+        self._band_note = ""
+        self._sync_controls()
         self._show(s.current)
         self._start_band()
 
@@ -232,7 +234,7 @@ class StudioPage(pn.viewable.Viewer):
         for name in s.space.presets:
             b = pn.widgets.Button(name=name, button_type="primary", button_style="outline",
                                   width=280, css_classes=["preset"])
-            b.on_click(lambda e, n=name: self._apply(s.apply_preset(n), "preset"))
+            b.on_click(lambda e, n=name: self._do(lambda: s.apply_preset(n), "preset"))
             presets.append(b)
         self.preset_error = pn.pane.HTML("", stylesheets=[CSS], width=280)
         items: list[Any] = [pn.pane.HTML(f"<h3 style='margin:4px 0'>{s.space.method}</h3>"),
@@ -252,7 +254,7 @@ class StudioPage(pn.viewable.Viewer):
         apply = pn.widgets.Button(name="Bryson's rule → Q, R", button_type="primary",
                                   width=280, css_classes=["bryson"])
         self.bryson_error = pn.pane.HTML("", stylesheets=[CSS], width=280)
-        apply.on_click(lambda e: self._apply(s.apply_bryson(
+        apply.on_click(lambda e: self._do(lambda: s.apply_bryson(
             {n: w.value for n, w in self.maxima.items()}), "bryson"))
         boxes = list(self.maxima.values())
         return pn.Card(pn.GridBox(*boxes, ncols=3), apply, self.bryson_error,
@@ -292,11 +294,20 @@ class StudioPage(pn.viewable.Viewer):
     # -- updating ------------------------------------------------------------------------
 
     def _knob_changed(self, name: str, value: float) -> None:
-        self._apply(self.session.set(**{name: value}), name)
+        self._do(lambda: self.session.set(**{name: value}), name)
 
-    def _apply(self, outcome, knob: str) -> None:
-        """Show a change's outcome: the new design, or the error beside its control."""
+    def _do(self, change, knob: str) -> None:
+        """Run ``change()`` (a session call) and show its outcome, timed from here."""
         t0 = time.perf_counter()
+        self._apply(change(), knob, started=t0)
+
+    def _apply(self, outcome, knob: str, *, started: float | None = None) -> None:
+        """Show a change's outcome: the new design, or the error beside its control.
+
+        ``started`` is when the change arrived: the status then gives the server-side time
+        from it to the new numbers and plot data (the band included on a compiled path).
+        """
+        t0 = started if started is not None else time.perf_counter()
         for c in self.controls.values():
             c.show_error(None)
         self.preset_error.object = ""
@@ -306,8 +317,10 @@ class StudioPage(pn.viewable.Viewer):
             self._show_error(outcome.knob or knob, outcome.message)
             return
         self._sync_controls()
-        self._show(outcome.evaluation, started=t0)
+        self._show(outcome.evaluation)
         self._start_band()
+        self.last_update_s = time.perf_counter() - t0
+        self._status(outcome.evaluation)
 
     def _show_error(self, knob: str, message: str) -> None:
         html = f'<div class="knob-error" data-knob="{knob}">{message}</div>'
@@ -329,7 +342,7 @@ class StudioPage(pn.viewable.Viewer):
             if w.value != s.values[name]:
                 w.value = s.values[name]
 
-    def _show(self, ev, started: float | None = None) -> None:
+    def _show(self, ev) -> None:
         s = self.session
         self._generation += 1
         self.sources["sim"].data = trace_columns(ev.stage)
@@ -344,13 +357,14 @@ class StudioPage(pn.viewable.Viewer):
         self.gain.object = (f"<div id='gain' data-gain='{list(map(float, ev.design.gain))}'>"
                             f"<b>K</b> = [{', '.join(_fmt(v) for v in ev.design.gain)}]{ki}"
                             f"<br><small>{ev.design.rule}</small><br><b>poles</b>: {poles}</div>")
-        self.last_update_s = time.perf_counter() - started if started else 0.0
+        self._band_note = ""
         self._status(ev)
         self.log_view.object = self._log_html()
 
-    def _status(self, ev, band_note: str = "") -> None:
+    def _status(self, ev) -> None:
         t = ev.timings_s
-        update = f" · page update {1e3 * self.last_update_s:.0f} ms" if self.last_update_s else ""
+        band_note = self._band_note
+        update = f" · update {1e3 * self.last_update_s:.0f} ms" if self.last_update_s else ""
         verdict = "all specifications met" if ev.stage.passed else "specifications NOT met"
         self.status.object = (
             f"<div class='status' id='status' data-evaluation='{ev.number}'>"
@@ -394,7 +408,8 @@ class StudioPage(pn.viewable.Viewer):
         if self.live:  # a compiled path: the band is part of the update
             self._band_done(ev, generation, s.compute_band(ev))
         else:
-            self._status(ev, " · band: computing …")
+            self._band_note = " · band: computing …"
+            self._status(ev)
             self._later(lambda: s.compute_band(ev), lambda b: self._band_done(ev, generation, b))
 
     def _band_done(self, ev, generation: int, band) -> None:
@@ -405,8 +420,9 @@ class StudioPage(pn.viewable.Viewer):
         rig = s.rig_runs[-1] if s.rig_runs else None
         self.table.object = spec_table_html(spec_rows(ev, band, rig.stage if rig else None),
                                             rig_label=rig.label if rig else None)
-        self._status(ev, f" · band {1e3 * band.elapsed_s:.0f} ms over {len(band.stages)} plants "
-                         f"({', '.join(band.labels)})")
+        self._band_note = (f" · band {1e3 * band.elapsed_s:.0f} ms over {len(band.stages)} "
+                           f"plants ({', '.join(band.labels)})")
+        self._status(ev)
 
     def _real_clicked(self) -> None:
         if self.real.name != "Confirm: the motor will move":
