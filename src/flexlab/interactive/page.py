@@ -41,6 +41,8 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
 
 __all__ = ["StudioPage", "studio"]
 
+#: The page's styles, inlined in each HTML object: a stylesheet model per update would make
+#: Bokeh recompute the document's models (about 50 ms each on a busy machine).
 CSS = """
 .spec-table { border-collapse: collapse; font-size: 13px; }
 .spec-table th, .spec-table td { border-bottom: 1px solid #ddd; padding: 3px 8px; }
@@ -50,6 +52,9 @@ CSS = """
 .knob-error { color: #c62828; font-size: 12px; }
 .status { color: #555; font-size: 12px; }
 """
+
+ERROR_STYLE = "color: #c62828; font-size: 12px;"
+STYLE = f"<style>{CSS}</style>"
 
 COLORS = {"sim": "#1f77b4", "band": "#1f77b4", "rig": "#d62728", "setpoint": "#444444",
           "spec": "#e08a00"}
@@ -74,8 +79,7 @@ class KnobControl:
                                            css_classes=["knob-entry"], format="0[.]0000")
         unit = f" [{knob.unit}]" if knob.unit else ""
         self.label = pn.pane.HTML(f"<b>{knob.label}</b>{unit}", margin=(0, 8), width=280)
-        self.error = pn.pane.HTML("", css_classes=["knob-error"], margin=(0, 8), width=280,
-                                  stylesheets=[CSS])
+        self.error = pn.pane.HTML("", css_classes=["knob-error"], margin=(0, 8), width=280)
         self.slider.param.watch(self._slid, "value" if live else "value_throttled")
         self.entry.param.watch(self._typed, "value")
         self.view = pn.Column(self.label, pn.Row(self.slider, self.entry), self.error,
@@ -118,8 +122,8 @@ class KnobControl:
 
     def show_error(self, message: str | None) -> None:
         """The lab's message for a bad entry of this control (``None`` clears it)."""
-        self.error.object = (f'<div class="knob-error" data-knob="{self.knob.name}">{message}'
-                             "</div>") if message else ""
+        self.error.object = (f'<div class="knob-error" data-knob="{self.knob.name}" '
+                             f'style="{ERROR_STYLE}">{message}</div>') if message else ""
 
 
 def _plot(title: str, y_label: str, x_range=None, height: int = 190):
@@ -164,11 +168,11 @@ class StudioPage(pn.viewable.Viewer):
                         for c in s.space.choices}
         for name, w in self.choices.items():
             w.param.watch(lambda e, n=name: self._do(lambda: s.set(**{n: e.new}), n), "value")
-        self.status = pn.pane.HTML("", css_classes=["status"], stylesheets=[CSS],
+        self.status = pn.pane.HTML("", css_classes=["status"],
                                    sizing_mode="stretch_width")
         self.gain = pn.pane.HTML("", sizing_mode="stretch_width")
-        self.table = pn.pane.HTML("", stylesheets=[CSS], sizing_mode="stretch_width")
-        self.log_view = pn.pane.HTML("", stylesheets=[CSS], sizing_mode="stretch_width")
+        self.table = pn.pane.HTML("", sizing_mode="stretch_width")
+        self.log_view = pn.pane.HTML("", sizing_mode="stretch_width")
         self._build_plots()
         self.layout = pn.Row(self._sidebar(), self._main(), sizing_mode="stretch_width")
         self._band_note = ""
@@ -236,7 +240,7 @@ class StudioPage(pn.viewable.Viewer):
                                   width=280, css_classes=["preset"])
             b.on_click(lambda e, n=name: self._do(lambda: s.apply_preset(n), "preset"))
             presets.append(b)
-        self.preset_error = pn.pane.HTML("", stylesheets=[CSS], width=280)
+        self.preset_error = pn.pane.HTML("", width=280)
         items: list[Any] = [pn.pane.HTML(f"<h3 style='margin:4px 0'>{s.space.method}</h3>"),
                             *presets, self.preset_error]
         items += [c.view for c in self.controls.values()]
@@ -253,7 +257,7 @@ class StudioPage(pn.viewable.Viewer):
                        for n, v in s.space.bryson_maxima.items()}
         apply = pn.widgets.Button(name="Bryson's rule → Q, R", button_type="primary",
                                   width=280, css_classes=["bryson"])
-        self.bryson_error = pn.pane.HTML("", stylesheets=[CSS], width=280)
+        self.bryson_error = pn.pane.HTML("", width=280)
         apply.on_click(lambda e: self._do(lambda: s.apply_bryson(
             {n: w.value for n, w in self.maxima.items()}), "bryson"))
         boxes = list(self.maxima.values())
@@ -283,7 +287,7 @@ class StudioPage(pn.viewable.Viewer):
     def _main(self):
         s = self.session
         title = pn.pane.HTML(f"<h2 style='margin:4px 0'>flexlab studio · {s.lab.title}</h2>"
-                             f"<div class='status'>{s.lab.workbook}</div>", stylesheets=[CSS])
+                             f"<div style='color:#555;font-size:12px'>{s.lab.workbook}</div>")
         right = pn.Column(self.gain, self.poles_plot, width=290)
         return pn.Column(title, self.status, *self.plots.values(),
                          pn.Row(pn.Column(self.table, sizing_mode="stretch_width"), right,
@@ -317,13 +321,14 @@ class StudioPage(pn.viewable.Viewer):
             self._show_error(outcome.knob or knob, outcome.message)
             return
         self._sync_controls()
-        self._show(outcome.evaluation)
-        self._start_band()
+        self._show(outcome.evaluation, status=False)
+        self._start_band(status=False)
         self.last_update_s = time.perf_counter() - t0
         self._status(outcome.evaluation)
 
     def _show_error(self, knob: str, message: str) -> None:
-        html = f'<div class="knob-error" data-knob="{knob}">{message}</div>'
+        html = (f'<div class="knob-error" data-knob="{knob}" style="{ERROR_STYLE}">'
+                f'{message}</div>')
         if knob in self.controls:
             self.controls[knob].show_error(message)
         elif knob == "bryson" and getattr(self, "bryson_error", None) is not None:
@@ -342,15 +347,14 @@ class StudioPage(pn.viewable.Viewer):
             if w.value != s.values[name]:
                 w.value = s.values[name]
 
-    def _show(self, ev) -> None:
+    def _show(self, ev, *, status: bool = True) -> None:
         s = self.session
         self._generation += 1
         self.sources["sim"].data = trace_columns(ev.stage)
         self.sources["band"].data = {k: [] for k in self.sources["band"].data}
         self.poles_source.data = poles_columns(ev)
         rig = s.rig_runs[-1] if s.rig_runs else None
-        self.table.object = spec_table_html(spec_rows(ev, s.band, rig.stage if rig else None),
-                                            rig_label=rig.label if rig else None)
+        self._table(ev, s.band, rig.stage if rig else None, rig.label if rig else None)
         ki = f", Ki = {ev.integral_gain:.5g}" if ev.integral_gain else ""
         poles = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" if abs(p.imag) > 1e-9 else f"{p.real:.4g}"
                           for p in ev.poles)
@@ -358,8 +362,12 @@ class StudioPage(pn.viewable.Viewer):
                             f"<b>K</b> = [{', '.join(_fmt(v) for v in ev.design.gain)}]{ki}"
                             f"<br><small>{ev.design.rule}</small><br><b>poles</b>: {poles}</div>")
         self._band_note = ""
-        self._status(ev)
+        if status:
+            self._status(ev)
         self.log_view.object = self._log_html()
+
+    def _table(self, ev, band, rig, rig_label) -> None:
+        self.table.object = STYLE + spec_table_html(spec_rows(ev, band, rig), rig_label=rig_label)
 
     def _status(self, ev) -> None:
         t = ev.timings_s
@@ -367,7 +375,7 @@ class StudioPage(pn.viewable.Viewer):
         update = f" · update {1e3 * self.last_update_s:.0f} ms" if self.last_update_s else ""
         verdict = "all specifications met" if ev.stage.passed else "specifications NOT met"
         self.status.object = (
-            f"<div class='status' id='status' data-evaluation='{ev.number}'>"
+            f"{STYLE}<div class='status' id='status' data-evaluation='{ev.number}'>"
             f"design #{ev.number}: {verdict} · design {1e3 * t['design']:.1f} ms · "
             f"simulation {1e3 * t['simulation']:.1f} ms ({ev.path}){update}{band_note}</div>")
 
@@ -379,7 +387,8 @@ class StudioPage(pn.viewable.Viewer):
         head = "".join(f"<th>{c}</th>" for c in cols)
         body = "".join("<tr>" + "".join(f"<td>{r[c]}</td>" for c in cols) + "</tr>"
                        for r in rows)
-        return (f"<table class='spec-table' id='tuning-log' data-rows='{len(self.session.log)}'>"
+        return (f"{STYLE}<table class='spec-table' id='tuning-log' "
+                f"data-rows='{len(self.session.log)}'>"
                 f"<tr>{head}</tr>{body}</table>")
 
     # -- background work (the band on a slow path, the rig runs) -------------------------
@@ -400,29 +409,29 @@ class StudioPage(pn.viewable.Viewer):
 
         threading.Thread(target=target, daemon=True).start()
 
-    def _start_band(self) -> None:
+    def _start_band(self, *, status: bool = True) -> None:
         s = self.session
         ev, generation = s.current, self._generation
         if not s.plants():
             return
         if self.live:  # a compiled path: the band is part of the update
-            self._band_done(ev, generation, s.compute_band(ev))
+            self._band_done(ev, generation, s.compute_band(ev), status=status)
         else:
             self._band_note = " · band: computing …"
             self._status(ev)
             self._later(lambda: s.compute_band(ev), lambda b: self._band_done(ev, generation, b))
 
-    def _band_done(self, ev, generation: int, band) -> None:
+    def _band_done(self, ev, generation: int, band, *, status: bool = True) -> None:
         s = self.session
         if generation != self._generation or band is None or isinstance(band, Exception):
             return
         self.sources["band"].data = band_columns(band, ev.stage)
         rig = s.rig_runs[-1] if s.rig_runs else None
-        self.table.object = spec_table_html(spec_rows(ev, band, rig.stage if rig else None),
-                                            rig_label=rig.label if rig else None)
+        self._table(ev, band, rig.stage if rig else None, rig.label if rig else None)
         self._band_note = (f" · band {1e3 * band.elapsed_s:.0f} ms over {len(band.stages)} "
                            f"plants ({', '.join(band.labels)})")
-        self._status(ev)
+        if status:
+            self._status(ev)
 
     def _real_clicked(self) -> None:
         if self.real.name != "Confirm: the motor will move":
@@ -441,12 +450,12 @@ class StudioPage(pn.viewable.Viewer):
         def done(stage):
             self.virtual.disabled = False
             if isinstance(stage, Exception):
-                self.rig_status.object = f'<div class="knob-error" data-knob="rig">{stage}</div>'
+                self.rig_status.object = (f'<div class="knob-error" data-knob="rig" '
+                                          f'style="{ERROR_STYLE}">{stage}</div>')
                 return
             self.sources["rig"].data = trace_columns(stage)
             ev = s.current
-            self.table.object = spec_table_html(spec_rows(ev, s.band, stage),
-                                                rig_label=stage.name)
+            self._table(ev, s.band, stage, stage.name)
             verdict = "met" if stage.passed else "NOT met"
             note = f"; {stage.stop_reason}" if stage.stop_reason else ""
             self.rig_status.object = (f"<small id='rig-done' data-stage='{stage.name}'>"
