@@ -60,6 +60,11 @@ COLORS = {"sim": "#1f77b4", "band": "#1f77b4", "rig": "#d62728", "setpoint": "#4
           "spec": "#e08a00"}
 
 
+def _widget(cls, text: str, **options):
+    """A widget titled ``text`` (``label`` where Panel has it, ``name`` before)."""
+    return cls(**({"label": text} if "label" in cls.param else {"name": text}), **options)
+
+
 def _fmt(v: float) -> str:
     return f"{v:.4g}"
 
@@ -162,7 +167,7 @@ class StudioPage(pn.viewable.Viewer):
         self.live = s.current.path == "compiled engine"
         self.controls = {k.name: KnobControl(k, s.values[k.name], self._knob_changed,
                                              live=self.live) for k in s.space.knobs}
-        self.choices = {c.name: pn.widgets.Select(name=c.label, options=list(c.options),
+        self.choices = {c.name: _widget(pn.widgets.Select, c.label, options=list(c.options),
                                                   value=s.values[c.name], width=280,
                                                   css_classes=[f"choice-{c.name}"])
                         for c in s.space.choices}
@@ -236,7 +241,7 @@ class StudioPage(pn.viewable.Viewer):
         s = self.session
         presets = []
         for name in s.space.presets:
-            b = pn.widgets.Button(name=name, button_type="primary", button_style="outline",
+            b = _widget(pn.widgets.Button, name, button_type="primary", button_style="outline",
                                   width=280, css_classes=["preset"])
             b.on_click(lambda e, n=name: self._do(lambda: s.apply_preset(n), "preset"))
             presets.append(b)
@@ -252,10 +257,10 @@ class StudioPage(pn.viewable.Viewer):
 
     def _bryson(self):
         s = self.session
-        self.maxima = {n: pn.widgets.FloatInput(name=f"max |{n}|", value=float(v), width=88,
+        self.maxima = {n: _widget(pn.widgets.FloatInput, f"max |{n}|", value=float(v), width=88,
                                                 format="0[.]000")
                        for n, v in s.space.bryson_maxima.items()}
-        apply = pn.widgets.Button(name="Bryson's rule → Q, R", button_type="primary",
+        apply = _widget(pn.widgets.Button, "Bryson's rule → Q, R", button_type="primary",
                                   width=280, css_classes=["bryson"])
         self.bryson_error = pn.pane.HTML("", width=280)
         apply.on_click(lambda e: self._do(lambda: s.apply_bryson(
@@ -266,12 +271,12 @@ class StudioPage(pn.viewable.Viewer):
 
     def _rigs(self):
         s = self.session
-        self.seed = pn.widgets.IntInput(name="twin seed", value=0, start=0, width=90)
-        self.virtual = pn.widgets.Button(name="Run on the virtual rig", button_type="success",
+        self.seed = _widget(pn.widgets.IntInput, "twin seed", value=0, start=0, width=90)
+        self.virtual = _widget(pn.widgets.Button, "Run on the virtual rig", button_type="success",
                                          width=180, css_classes=["run-virtual"])
         self.virtual.on_click(lambda e: self._run_rig("virtual"))
         ok, why = s.real_rig_available()
-        self.real = pn.widgets.Button(name="Run on the real rig", button_type="danger",
+        self.real = _widget(pn.widgets.Button, "Run on the real rig", button_type="danger",
                                       width=280, disabled=not ok, css_classes=["run-real"])
         self.real.on_click(lambda e: self._real_clicked())
         self.rig_note = pn.pane.HTML("" if ok else f"<small>{why}</small>", width=280)
@@ -433,13 +438,21 @@ class StudioPage(pn.viewable.Viewer):
         if status:
             self._status(ev)
 
+    @staticmethod
+    def _title(widget) -> str:
+        return widget.label if "label" in widget.param else widget.name
+
+    @staticmethod
+    def _set_title(widget, text: str) -> None:
+        setattr(widget, "label" if "label" in widget.param else "name", text)
+
     def _real_clicked(self) -> None:
-        if self.real.name != "Confirm: the motor will move":
-            self.real.name = "Confirm: the motor will move"
+        if self._title(self.real) != "Confirm: the motor will move":
+            self._set_title(self.real, "Confirm: the motor will move")
             self.rig_status.object = "<small>The real rig's motor will move: clear the link and " \
                                      "click again to run.</small>"
             return
-        self.real.name = "Run on the real rig"
+        self._set_title(self.real, "Run on the real rig")
         self._run_rig("real")
 
     def _run_rig(self, kind: str) -> None:
