@@ -37,14 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from flexlab.analysis.specs import check_specs
-from flexlab.analysis.step_metrics import tracking_metrics
 from flexlab.errors import DesignError
 from flexlab.labs.parts import LabDesign
 from flexlab.linear import LinearModel
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.tracking import TrackingSetup, TrackingStage, failed_metrics, run_tracking
+from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, stage_of_run
 
 __all__ = ["PATHS", "SimulationRequest", "engine_path", "lab_design_of", "python_loop_path",
            "simulate", "simulate_batch"]
@@ -184,17 +182,7 @@ def _engine_stage(request, name, model, readings, traj, i, stop, ctrl, describe)
     meta = {"experiment": "closed_loop", "sample_time_s": dt, "duration_s": setup.duration_s,
             "rig": rig.provenance(), "stop_reason": stop_reason, "stage": name,
             "lab": request.lab_id, "controller": describe, "simulation_path": "compiled engine"}
-    run = Run(np.arange(n) * dt, signals, meta)
-    if stop_reason:
-        metrics = failed_metrics(setup.settling_band)
-    else:
-        metrics = tracking_metrics(run.time, run[setup.position.signal],
-                                   steps=setup.setpoint.steps(setup.duration_s),
-                                   band=setup.settling_band,
-                                   deflection=run[setup.deflection.signal],
-                                   voltage=run["voltage_demand"])
-    return TrackingStage(name, run, metrics, check_specs(setup.specs, setup.spec_values(metrics)),
-                         setup)
+    return stage_of_run(name, Run(np.arange(n) * dt, signals, meta), setup)
 
 
 #: The exact simulation paths, fastest first (see the module doc).

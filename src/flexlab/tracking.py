@@ -39,7 +39,7 @@ from flexlab.signals import SquareWave, sample_times
 from flexlab.units import DEG_PER_RAD
 
 __all__ = ["Quantity", "TrackingSetup", "TrackingStage", "angle", "failed_metrics", "length",
-           "run_tracking"]
+           "run_tracking", "stage_of_run"]
 
 
 @dataclass(frozen=True)
@@ -217,6 +217,12 @@ def run_tracking(name: str, rig: Rig, controller: Controller, setup: TrackingSet
     describe = getattr(controller, "describe", None)
     if callable(describe):
         run.meta["controller"] = describe()  # after the run: includes the zeros taken
+    return stage_of_run(name, run, setup)
+
+
+def stage_of_run(name: str, run: Run, setup: TrackingSetup) -> TrackingStage:
+    """The stage of a recorded tracking run: the setup's derived signals added, the metrics
+    (every specification fails when a safety limit stopped the run) and the checks."""
     if setup.derived:
         run = run.with_signals(**{k: run[a] - run[b] for k, (a, b) in setup.derived.items()})
     if run.meta.get("stop_reason"):
