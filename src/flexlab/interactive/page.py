@@ -164,7 +164,7 @@ class StudioPage(pn.viewable.Viewer):
         self._doc = pn.state.curdoc
         self._generation = 0
         self.last_update_s = 0.0
-        self.live = s.current.path == "compiled engine"
+        self.live = s.current.path != "Python loop"  # a compiled path: redraw while sliding
         self.controls = {k.name: KnobControl(k, s.values[k.name], self._knob_changed,
                                              live=self.live) for k in s.space.knobs}
         self.choices = {c.name: _widget(pn.widgets.Select, c.label, options=list(c.options),
