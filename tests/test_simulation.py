@@ -72,8 +72,11 @@ def test_a_run_a_safety_limit_stops_ends_at_the_same_sample_on_both_paths():
     assert not got.passed
 
 
+COMPILED_LOOP = "experiment loop, compiled (linear controller form)"
+
+
 @pytest.mark.parametrize("estimator, path", [("filtered derivative", "compiled engine"),
-                                             ("high-gain observer", "Python loop")])
+                                             ("high-gain observer", COMPILED_LOOP)])
 def test_the_joint_uses_the_engine_only_with_filtered_derivatives(estimator, path):
     got = flexlab.simulate("rotary-flexible-joint", {"estimator": estimator})
     setup = joint.RotaryFlexibleJointConfig().tracking_setup()
@@ -142,7 +145,7 @@ def test_a_faster_path_put_first_is_used(monkeypatch):
     monkeypatch.setattr(simulation, "PATHS", (first, *simulation.PATHS))
     stage = flexlab.simulate("rotary-flexible-link")
     assert len(calls) == 1 and calls[0].lab_id == "rotary-flexible-link"
-    assert stage.run.meta["simulation_path"] == "Python loop"
+    assert stage.run.meta["simulation_path"] == COMPILED_LOOP
 
 
 def test_bad_designs_are_the_labs_own_errors():

@@ -56,8 +56,8 @@ def _lab(lab_id: str):
                                    sample_time_s=1e-3)
     if linear_form_of(probe, n) is None:
         raise DesignError(f"a robustness study runs the lab's tracking controller compiled, "
-                          f"which needs it in linear form; {lab.id}'s has nonlinear options "
-                          f"({probe.describe().get('type', type(probe).__name__)})")
+                          f"which needs it in linear form; {lab.id}'s is not linear (its "
+                          "integrator is conditional or reset at each setpoint step)")
     return lab
 
 

@@ -85,7 +85,7 @@ def test_distributions_from_a_toml_file(tmp_path):
 
 
 def test_bad_requests_are_refused_with_one_line():
-    with pytest.raises(DesignError, match="linear flexible joint's .* is not linear"):
+    with pytest.raises(DesignError, match="linear-flexible-joint's is not linear"):
         run_robustness("linear-flexible-joint", runs=2)
     with pytest.raises(DesignError, match="--runs must be a positive integer"):
         run_robustness("rotary-flexible-link", runs=0, gain=K)
