@@ -164,8 +164,8 @@ def test_round_trip(tmp_path, run, ext):
     np.testing.assert_allclose(t, run.time)
     np.testing.assert_allclose(alpha, run["alpha"], rtol=1e-9, atol=1e-12)
     back = read_run(path)
-    expected = {"theta", "alpha", "voltage"} if ext == "mat" else set(run.names)
-    assert set(back.names) == expected  # MAT holds only the QUARC scope signals
+    expected = {"theta", "alpha", "voltage", "theta_dot"} if ext == "mat" else set(run.names)
+    assert set(back.names) == expected  # MAT: the QUARC scope signals and the velocities
     for name in expected:
         np.testing.assert_allclose(back[name], run[name], rtol=1e-9, atol=1e-12)
 

@@ -55,7 +55,10 @@ _TIME_NAMES = ("time", "t")
 _ALIASES = {"voltage": ("vm", "v_m"),  # QUARC scopes call the motor voltage "vm"
             "x_2": ("x2",), "x_c": ("xc",)}  # the cart scopes: data_x2, data_xc (mm)
 #: QUARC-style MAT variables of the cart labs, recorded in millimetres as the lab's scopes.
-_MAT_MM = ("data_x2", "data_xc", "data_dx")
+_MAT_MM = ("data_x2", "data_xc", "data_dx", "data_x2_dot", "data_xc_dot")
+#: Signal names of the QUARC-style MAT variables whose name is not ``data_<signal>``.
+_MAT_NAMES = {"data_vm": "voltage", "data_vm_demand": "voltage_demand", "data_x2": "x_2",
+              "data_xc": "x_c", "data_x2_dot": "x_2_dot", "data_xc_dot": "x_c_dot"}
 _BRACKETED = re.compile(r"(.+?)\s*[(\[]\s*([^)\]]+?)\s*[)\]]")
 
 
@@ -134,17 +137,22 @@ def read_run(path: str | os.PathLike) -> Run:
     if ext == ".mat":
         t = None
         mat = _load_mat(p)
+        simulated = _simulated_first_column(mat)
         for var in sorted(k for k in mat if k.startswith("data_")):
             tt, cols = _mat_array(p, var, mat[var])
             t = tt if t is None else t
             if tt.shape != t.shape or not np.allclose(tt, t):
                 raise DataError(f"{p.name}: {var} has other sample times than the rest")
-            name = {"data_vm": "voltage"}.get(var, var[len("data_"):])
-            if name == "theta" and cols.shape[1] >= 2:
-                signals["setpoint"] = _mat_scale("setpoint", cols[:, 0], "deg")
-            signals[name] = _mat_scale(name, cols[:, -1], "deg")
+            name = _MAT_NAMES.get(var, var[len("data_"):])
+            scale = 1e-3 if var in _MAT_MM else 1.0
+            if var in simulated and cols.shape[1] >= 2:
+                signals[f"{name}_model"] = _mat_scale(name, cols[:, 0], "deg") * scale
+            elif name in ("theta", "x_2") and cols.shape[1] >= 2:
+                sp = "setpoint" if name == "theta" else "x_d"
+                signals[sp] = _mat_scale(sp, cols[:, 0], "deg") * scale
+            signals[name] = _mat_scale(name, cols[:, -1], "deg") * scale
         if "setpoint" in signals and np.all(np.isnan(signals["setpoint"])):
-            del signals["setpoint"]  # Run.to_mat fills a missing setpoint with NaN
+            del signals["setpoint"]  # files of flexlab 0.1.0 fill a missing setpoint with NaN
         if t is None:
             raise DataError(f"{p.name} has no data_* variables; it has: {_names(mat)}")
     else:
@@ -281,6 +289,18 @@ def _load_mat(p: Path) -> dict:
     except Exception as exc:  # scipy raises several types for a file that is not MAT
         raise DataError(f"cannot read {p.name} as a MAT file: {exc}") from None
     return {k: v for k, v in mat.items() if not k.startswith("__")}
+
+
+def _simulated_first_column(mat: dict) -> set[str]:
+    """Variables whose first value column is the simulation (``flexlab_columns`` says)."""
+    raw = mat.get("flexlab_columns")
+    text = str(np.asarray(raw).ravel()[0]) if raw is not None and np.size(raw) else ""
+    out = set()
+    for part in text.split(";"):
+        var, _, desc = part.strip().partition(":")
+        if desc.split(",")[1:2] and desc.split(",")[1].strip().startswith("simulated"):
+            out.add(var.strip())
+    return out
 
 
 def _names(mat: dict) -> str:

@@ -115,48 +115,75 @@ class Run:
         header = ",".join(column_name(n) for n in names)
         data = np.column_stack([self.time, *self.signals.values()]) if self.signals else \
             self.time[:, None]
-        return _atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=header,
+        return atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=header,
                                                         comments="", fmt="%.10g"))
 
     def to_mat(self, path: str | os.PathLike) -> Path:
         """Write a QUARC-style MAT file (angles in degrees) atomically.
 
+        As the workbooks' scopes save them: ``data_theta`` = time, setpoint, measured
+        angle for a tracking run, and time, simulated, measured for a validation run
+        (one with ``theta_model``; workbook 000 sec. 2.3.2 step 13); ``data_alpha`` =
+        time, measured (time, simulated, measured with ``alpha_model``); ``data_vm`` =
+        time, applied voltage. Also written, where recorded: ``data_vm_demand`` (the
+        controller's voltage before the clip), ``data_theta_dot`` and
+        ``data_alpha_dot`` (deg/s). ``flexlab_columns`` says what each column is.
+
         A run of the cart plants (``x_c``, ``x_2`` and no angles) gets ``data_xc`` (time,
-        value) and ``data_x2`` (time, setpoint ``x_d``, value), and ``data_dx`` (time,
-        ``x_2 - x_c``) when recorded; lengths in these are in **millimetres**, as the lab's
-        ``xc (mm)``, ``x2 (mm)`` and ``dx (mm)`` scopes record them.
+        value) and ``data_x2`` (time, setpoint ``x_d``, value), ``data_dx`` (time,
+        ``x_2 - x_c``), ``data_xc_dot`` and ``data_x2_dot`` when recorded; lengths in these
+        are in **millimetres** (mm/s), as the lab's ``xc (mm)``, ``x2 (mm)`` and
+        ``dx (mm)`` scopes record them.
         """
         from scipy.io import savemat
 
         t = self.time
+        sig = self.signals
         out: dict[str, Any] = {}
-        if "theta" in self.signals:
-            sp = self.signals.get("setpoint", np.full_like(t, np.nan))
-            out["data_theta"] = np.column_stack([t, sp * DEG_PER_RAD, self["theta"] * DEG_PER_RAD])
-        if "alpha" in self.signals:
-            out["data_alpha"] = np.column_stack([t, self["alpha"] * DEG_PER_RAD])
-        if "voltage" in self.signals:
-            out["data_vm"] = np.column_stack([t, self["voltage"]])
-        for extra in ("theta_model", "alpha_model"):
-            if extra in self.signals:
-                out[f"data_{extra}"] = np.column_stack([t, self[extra] * DEG_PER_RAD])
-        cart = "theta" not in self.signals and "alpha" not in self.signals and (
-            "x_c" in self.signals or "x_2" in self.signals)
-        if cart and "x_c" in self.signals:
-            out["data_xc"] = np.column_stack([t, self["x_c"] * 1e3])
-        if cart and "x_2" in self.signals:
-            sp = self.signals.get("x_d", np.full_like(t, np.nan))
-            out["data_x2"] = np.column_stack([t, sp * 1e3, self["x_2"] * 1e3])
-        if cart and "dx" in self.signals:
-            out["data_dx"] = np.column_stack([t, self["dx"] * 1e3])
+        cols: list[str] = []
+
+        def put(var: str, columns: list[tuple[str, np.ndarray]]) -> None:
+            out[var] = np.column_stack([t, *(v for _, v in columns)])
+            cols.append(f"{var}: time (s), " + ", ".join(c for c, _ in columns))
+
+        for name in ("theta", "alpha"):
+            if name not in sig:
+                continue
+            first = []
+            if f"{name}_model" in sig:
+                first = [(f"simulated {name} (deg)", sig[f"{name}_model"] * DEG_PER_RAD)]
+            elif name == "theta" and "setpoint" in sig:
+                first = [("setpoint (deg)", sig["setpoint"] * DEG_PER_RAD)]
+            put(f"data_{name}", [*first, (f"measured {name} (deg)", sig[name] * DEG_PER_RAD)])
+        if "voltage" in sig:
+            put("data_vm", [("applied voltage (V)", sig["voltage"])])
+        if "voltage_demand" in sig:
+            put("data_vm_demand", [("controller demand before the clip (V)",
+                                    sig["voltage_demand"])])
+        for name in ("theta_dot", "alpha_dot"):
+            if name in sig:
+                put(f"data_{name}", [(f"{name} (deg/s)", sig[name] * DEG_PER_RAD)])
+        cart = "theta" not in sig and "alpha" not in sig and ("x_c" in sig or "x_2" in sig)
+        if cart:
+            if "x_c" in sig:
+                put("data_xc", [("x_c (mm)", sig["x_c"] * 1e3)])
+            if "x_2" in sig:
+                first = [("setpoint x_d (mm)", sig["x_d"] * 1e3)] if "x_d" in sig else []
+                put("data_x2", [*first, ("x_2 (mm)", sig["x_2"] * 1e3)])
+            if "dx" in sig:
+                put("data_dx", [("dx = x_2 - x_c (mm)", sig["dx"] * 1e3)])
+            for name, var in (("x_c_dot", "data_xc_dot"), ("x_2_dot", "data_x2_dot")):
+                if name in sig:
+                    put(var, [(f"{name} (mm/s)", sig[name] * 1e3)])
         out["flexlab_units"] = ("time s; lengths mm; voltage V" if cart else
                                 "time s; angles deg; voltage V")
-        return _atomic_write(path, lambda f: savemat(f, out), binary=True)
+        out["flexlab_columns"] = "; ".join(cols)
+        return atomic_write(path, lambda f: savemat(f, out), binary=True)
 
     def to_npz(self, path: str | os.PathLike) -> Path:
         """Write every signal and the provenance (JSON) to an NPZ file atomically."""
-        meta = json.dumps(self.meta, default=_json_default)
-        return _atomic_write(path, lambda f: np.savez(f, time=self.time, meta=np.array(meta),
+        meta = json.dumps(self.meta, default=json_default)
+        return atomic_write(path, lambda f: np.savez(f, time=self.time, meta=np.array(meta),
                                                       **self.signals), binary=True)
 
 
@@ -166,7 +193,9 @@ def column_name(signal: str) -> str:
     return f"{signal}_{_SUFFIX[unit]}" if unit else signal
 
 
-def _json_default(obj):
+def json_default(obj):
+    """``json.dumps`` fallback for the values found in provenance (arrays, numpy scalars,
+    complex numbers); anything else becomes its ``str``."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer)):
@@ -176,7 +205,7 @@ def _json_default(obj):
     return str(obj)
 
 
-def _atomic_write(path, writer, *, binary: bool = False) -> Path:
+def atomic_write(path, writer, *, binary: bool = False) -> Path:
     """Write through a temporary file in the same folder, then rename into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

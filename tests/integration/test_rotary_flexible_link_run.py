@@ -82,10 +82,11 @@ def test_report_is_self_contained_with_tables_and_numbered_figures(lab_run):
     assert "Workbook Table 2: control results" in html
     figures = re.findall(r"<b>Figure (\d+):</b>", html)
     assert figures == [str(i) for i in range(1, len(figures) + 1)] and len(figures) >= 8
-    assert html.count('src="data:image/png;base64,') == len(figures)
+    assert html.count('<svg ') == len(figures)  # inline vector figures
     assert not re.search(r'src="(?!data:)', html)  # nothing loaded from elsewhere
+    assert not re.search(r'href="(?!#)', html)  # links stay in the page
     pngs = sorted((out / "figures").glob("*.png"))
-    assert len(pngs) == len(figures)
+    assert len(pngs) == len(figures) == len(list((out / "figures").glob("*.svg")))
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
 
 
@@ -94,7 +95,9 @@ def test_data_as_csv_and_quarc_style_mat(lab_run):
     for name in ("free_oscillation", "validation_step", "validation_pulse", *STAGES):
         assert (out / "data" / f"{name}.csv").is_file()
         mat = loadmat(out / "data" / f"{name}.mat")
-        assert mat["data_alpha"].shape[1] == 2 and mat["data_vm"].shape[1] == 2
+        # validation: time, simulated, measured (workbook 000 sec. 2.3.2 step 13)
+        assert mat["data_alpha"].shape[1] == (3 if name.startswith("validation") else 2)
+        assert mat["data_vm"].shape[1] == 2
     mat = loadmat(out / "data" / "full_state.mat")
     theta = mat["data_theta"]
     assert theta.shape[1] == 3  # time, setpoint, measured

@@ -8,35 +8,37 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from flexlab.plotting.style import COLORS, styled, styled_figure
+from flexlab.plotting.traces import Trace, draw_trace
 from flexlab.units import DEG_PER_RAD
 
 _CASE_COLORS = {"full_state": "#1f77b4", "partial_state": "#ff7f0e"}
 
 
+@styled
 def repeated_free_oscillation_figure(runs: Mapping[str, object], repeated) -> Figure:
     """One panel per perturbation location with the peaks used (lab 003, Results A.1)."""
-    fig = Figure(figsize=(8.0, 1.0 + 2.1 * len(runs)), layout="constrained")
-    axes = fig.subplots(len(runs), 1, sharex=True, squeeze=False)[:, 0]
+    fig, axes = styled_figure(nrows=len(runs), panel_height_in=1.6, panel_titles=True,
+                              title="Free oscillations with the servo held")
     for ax, (label, run), r in zip(axes, runs.items(), repeated.records, strict=True):
-        ax.plot(run.time, run["alpha"] * DEG_PER_RAD, color="#1f77b4", lw=0.9,
-                label="measured α")
-        ax.plot(r.peak_times_s, (np.asarray(r.peak_values) + r.offset) * DEG_PER_RAD, "v",
-                color="#d62728", ms=5, label=f"peaks used ({len(r.peak_times_s)})")
+        h = [draw_trace(ax, Trace(run.time, run["alpha"] * DEG_PER_RAD, "measured α",
+                                  COLORS["measured"], width=0.9))]
+        h += ax.plot(r.peak_times_s, (np.asarray(r.peak_values) + r.offset) * DEG_PER_RAD, "v",
+                     color=COLORS["model"], ms=4.5, zorder=4)
         ax.set_ylabel("α (deg)")
         ax.set_title(f"perturbed at the {label}: δ = {r.log_decrement:.4f}, "
-                     f"T_osc = {r.period_s:.4f} s", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+                     f"T_osc = {r.period_s:.4f} s")
+        ax.legend(h, ["measured α", f"peaks used ({len(r.peak_times_s)})"], loc="upper right")
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Free oscillations with the servo held", fontsize=11)
     return fig
 
 
+@styled
 def spectrum_figure(spectrum, peaks: Sequence, *, theory_Hz: Sequence[float] = (),
                     max_frequency_Hz: float = 30.0) -> Figure:
     """Single-sided amplitude spectrum of α with the dominant peaks marked."""
-    fig = Figure(figsize=(8.0, 3.8), layout="constrained")
-    ax = fig.subplots()
+    fig, (ax,) = styled_figure(panel_height_in=2.6, title="Single-sided amplitude spectrum "
+                               "of α under the chirp voltage")
     f = spectrum.frequency_Hz
     keep = f <= max_frequency_Hz
     ax.plot(f[keep], spectrum.values[keep] * DEG_PER_RAD, color="#1f77b4", lw=0.8,
@@ -46,7 +48,7 @@ def spectrum_figure(spectrum, peaks: Sequence, *, theory_Hz: Sequence[float] = (
         ax.plot([p.frequency_Hz], [y], "v", color="#d62728", ms=7,
                 label="dominant peaks" if i == 1 else None)
         ax.annotate(f"peak {i}: {p.frequency_Hz:.2f} Hz, {y:.3f} deg",
-                    (p.frequency_Hz, y), textcoords="offset points", xytext=(8, 4), fontsize=8)
+                    (p.frequency_Hz, y), textcoords="offset points", xytext=(8, 4))
     for i, fh in enumerate(theory_Hz, start=1):
         if fh <= max_frequency_Hz:
             ax.axvline(fh, color="0.4", ls="--", lw=0.9,
@@ -55,16 +57,17 @@ def spectrum_figure(spectrum, peaks: Sequence, *, theory_Hz: Sequence[float] = (
     ax.set_ylabel("|amplitude α| (deg)")
     ax.set_xlim(0, max_frequency_Hz)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title("Single-sided amplitude spectrum of α under the chirp voltage", fontsize=10)
+    ax.legend(loc="upper right")
     return fig
 
 
+@styled
 def mode_shape_figure(shapes: Sequence) -> Figure:
     """Theoretical (eq. 1.25) and measured shapes with their nodes, one panel per mode."""
-    fig = Figure(figsize=(8.0, 1.0 + 2.6 * len(shapes)), layout="constrained")
-    axes = fig.subplots(len(shapes), 1, sharex=True, squeeze=False)[:, 0]
     theory_only = all(s.run is None for s in shapes)
+    fig, axes = styled_figure(nrows=len(shapes), panel_height_in=2.0, panel_titles=True,
+                              title="Clamped-free mode shapes, eq. 1.25" if theory_only else
+                              "Mode shapes: theory (clamped link) and the virtual rig")
     for ax, s in zip(axes, shapes, strict=True):
         ax.plot(s.x_over_L, s.theory, "--", color="0.3", lw=1.3, label="theory, eq. 1.25")
         if theory_only:  # beam theory alone (flexlab beam --plot)
@@ -72,7 +75,7 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
                 ax.plot([n], [0], "o", mfc="none", color="0.3", ms=8)
             ax.set_title(f"mode {s.mode} ({s.frequency_rad_s:.1f} rad/s): nodes at x/L = "
                          f"{', '.join(f'{n:.4f}' for n in s.theory_nodes) or 'none'}",
-                         fontsize=9)
+                         fontsize=8)
             ax.axhline(0, color="0.6", lw=0.7)
             ax.set_ylabel("v(x) / max|v|")
             ax.grid(True, alpha=0.3)
@@ -93,21 +96,21 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
 
         seen = f", {fmt(s.seen_nodes)} (seen, +)" if s.seen is not None else ""
         ax.set_title(f"mode {s.mode}: nodes at x/L = {fmt(s.theory_nodes)} (theory, o), "
-                     f"{fmt(s.measured_nodes)} (relative, x){seen}", fontsize=9)
+                     f"{fmt(s.measured_nodes)} (relative, x){seen}")
         ax.axhline(0, color="0.6", lw=0.7)
         ax.set_ylabel("v(x) / max|v|")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="upper left")
     axes[-1].set_xlabel("position along the link x/L")
-    fig.suptitle("Clamped-free mode shapes, eq. 1.25" if theory_only else
-                 "Mode shapes: theory (clamped link) and the virtual rig", fontsize=11)
     return fig
 
 
+@styled
 def bode_figure(analyses: Mapping[str, object], *, which: str) -> Figure:
     """Bode plot of the closed loop (``which="closed"``) or of L(s) (``"loop"``)."""
-    fig = Figure(figsize=(8.0, 5.2), layout="constrained")
-    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+    title = ("Closed loop θ_d → θ" if which == "closed" else
+             "Loop broken at the plant input, L(s) = K (sI - A)^-1 B")
+    fig, (ax_m, ax_p) = styled_figure(nrows=2, panel_height_in=2.0, title=title)
     for name, a in analyses.items():
         H = a.closed_loop if which == "closed" else a.loop
         color = _CASE_COLORS.get(name)
@@ -132,16 +135,13 @@ def bode_figure(analyses: Mapping[str, object], *, which: str) -> Figure:
                       transform=ax_p.transAxes, ha="right", fontsize=8, color=color)
     if which == "closed":
         ax_m.axhline(-3, color="0.5", ls="--", lw=0.8, label="-3 dB")
-        title = "Closed loop θ_d → θ"
     else:
         ax_m.axhline(0, color="0.5", ls="--", lw=0.8, label="0 dB")
         ax_p.axhline(-180, color="0.5", ls="--", lw=0.8, label="-180°")
-        title = "Loop broken at the plant input, L(s) = K (sI - A)^-1 B"
     ax_m.set_ylabel("magnitude (dB)")
     ax_p.set_ylabel("phase (deg)")
     ax_p.set_xlabel("frequency ω (rad/s)")
     for ax, loc in ((ax_m, "lower left"), (ax_p, "upper left")):
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc=loc, fontsize=8)
-    fig.suptitle(title, fontsize=11)
+        ax.legend(loc=loc)
     return fig

@@ -7,9 +7,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flexlab.plotting.figures import Trace, save_png, stacked_figure
+from flexlab.plotting.figures import Trace, stacked_figure
+from flexlab.plotting.render import render_figure
+from flexlab.plotting.style import styled, styled_figure
 from flexlab.report.html import Report, pass_fail
-from flexlab.report.text import matrix_text as _matrix
+from flexlab.report.text import matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 from flexlab.runs import Run
@@ -25,11 +27,11 @@ _MM = 1e3
 
 
 
+@styled
 def free_response_figure(run: Run, ident: dict) -> Figure:
     """The load-cart free response with the two peaks used."""
     t = run.time
-    fig = Figure(figsize=(8.0, 3.6), layout="constrained")
-    ax = fig.subplots()
+    fig, (ax,) = styled_figure(panel_height_in=2.5, panel_titles=True)
     ax.plot(t, run["x_2"] * _MM, color="#1f77b4", lw=1.0, label="load cart $x_2$ (encoder)")
     off = ident["offset_m"]
     ax.plot(ident["peak_times_s"], [off * _MM + ident["p1_mm"], off * _MM + ident["p2_mm"]], "v",
@@ -63,16 +65,19 @@ def cart_figure(runs: list[tuple[str, Run, str]], *, title: str, voltage_limit_V
                           height_ratios=(1.2, 1.0, 0.8, 0.8))
 
 
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
+def build(result, *, lab_title: str, figures_dir: Path, renderer=None) -> Report:
+    """Assemble the report and write its figures to ``figures_dir`` (through ``renderer``,
+    a :class:`~flexlab.plotting.render.FigureRenderer`, when given)."""
     r = result.results
     rep = Report(f"{lab_title} lab report")
     rig = r["rig"]
     true = rig.get("true_parameters", {})
     ident = r["identification"]
 
-    def fig(name: str, figure) -> bytes:
-        return save_png(figure, figures_dir / f"{name}.png")
+    def fig(name: str, figure):
+        if renderer is not None:
+            return renderer.submit(figure, name=name)
+        return render_figure(figure, name=name, folder=figures_dir)
 
     rep.paragraph(f"Rig: {rig.get('kind', 'unknown')}"
                   + (f" (seed {rig.get('seed')})" if "seed" in rig else "")
@@ -139,8 +144,8 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     rep.table(["description", "symbol", "value", "unit"], [
         ["lumped masses", "Mc, Mc2", f"{used['Mc']:.4f}, {used['Mc2']:.4f}", "kg"],
         ["state-space matrix (x = [x_c, x_2, ẋ_c, ẋ_2])", "A",
-         f"<pre>{_matrix(model['A'])}</pre>", ""],
-        ["input matrix (U = Vm)", "B", f"<pre>{_matrix(model['B'])}</pre>", ""],
+         matrix_mathml(model['A']), ""],
+        ["input matrix (U = Vm)", "B", matrix_mathml(model['B']), ""],
         ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
         ["stability", "", model["stability"], ""],
         ["type of the system (Vm to x_2)", "", model["system_type"], ""],
@@ -240,7 +245,7 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
                 _num(v["max_abs_voltage_V"])] for k, v in dist.items()],
               caption=f"Disturbance rejection (Figure {nd}); {dist['lqr']['recovery_rule']}; "
               "the residual is the mean of the last 0.5 s")
-    rep.heading("7. Method notes")
+    rep.heading("Method notes", appendix=True)
     rep.paragraph(
         "Steps are measured against the commanded level with a 5 % band (lab sec. 5); the "
         "first step, from rest, is listed but not counted. The steady-state error is the "

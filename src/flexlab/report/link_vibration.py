@@ -21,7 +21,7 @@ def _v(x):
         float("inf") if x == "inf" else str(x)
 
 
-def add_sections(rep: Report, result, fig: Callable[[str, object], bytes], *,
+def add_sections(rep: Report, result, fig: Callable[[str, object], object], *,
                  first_section: int) -> None:
     """Append the vibration sections, numbered from ``first_section``."""
     r = result.results

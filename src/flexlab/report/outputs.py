@@ -1,4 +1,5 @@
-"""Write a lab's output folder all at once: results.json, report.html, figures, data.
+"""Write a lab's output folder all at once: results.json, report.html (report.pdf), figures,
+data.
 
 Everything is written into a fresh temporary folder beside the target and moved
 into place at the end, so an error or Ctrl-C never leaves a half-written result.
@@ -15,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 from flexlab.errors import DataError
+from flexlab.report.meta import ReportOptions
 
 
 def check_output_folder(out: str | os.PathLike) -> None:
@@ -27,8 +29,14 @@ def check_output_folder(out: str | os.PathLike) -> None:
                         "choose another --out (nothing was written)")
 
 
-def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> dict[str, Path]:
+def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str,
+                      options: ReportOptions | None = None) -> dict[str, Path]:
     """Write the outputs of a lab run to ``out_dir``.
+
+    The folder holds ``results.json``, ``report.html`` (and ``report.pdf`` with
+    ``options.pdf``), ``figures/`` (PNG and SVG of each figure), and ``data/``: each
+    run as CSV and QUARC-style MAT, and ``data/runs.json`` with each run's provenance
+    (what :func:`flexlab.report.rebuild.rebuild_report` needs besides the data).
 
     Parameters
     ----------
@@ -38,11 +46,13 @@ def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> 
         Target folder.
     lab_title : str
         Title used in the report.
+    options : ReportOptions, optional
+        Title block, ``hide_truth``, ``pdf``.
 
     Returns
     -------
     dict
-        Paths of ``results``, ``report``, ``figures`` and ``data``.
+        Paths of ``results``, ``report``, ``figures`` and ``data`` (and ``pdf``).
     """
     from flexlab.report.lab_report import build_report
 
@@ -53,19 +63,45 @@ def write_lab_outputs(result, out_dir: str | os.PathLike, *, lab_title: str) -> 
     try:
         (tmp / "figures").mkdir()
         (tmp / "data").mkdir()
-        for name, run in result.runs.items():
-            run.to_csv(tmp / "data" / f"{name}.csv")
-            run.to_mat(tmp / "data" / f"{name}.mat")
-        report = build_report(result, lab_title=lab_title, figures_dir=tmp / "figures")
-        (tmp / "report.html").write_text(report.to_html(), encoding="utf-8")
+        write_runs(result.runs, tmp / "data")
         (tmp / "results.json").write_text(json.dumps(result.results, indent=2) + "\n",
                                           encoding="utf-8")
+        report = build_report(result, lab_title=lab_title, figures_dir=tmp / "figures",
+                              options=options)
+        write_report_files(report.to_html(), tmp, pdf=bool(options and options.pdf))
         _swap_into_place(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return {"results": out / "results.json", "report": out / "report.html",
-            "figures": out / "figures", "data": out / "data"}
+    paths = {"results": out / "results.json", "report": out / "report.html",
+             "figures": out / "figures", "data": out / "data"}
+    if options and options.pdf:
+        paths["pdf"] = out / "report.pdf"
+    return paths
+
+
+def write_runs(runs, data_dir: Path) -> None:
+    """Each run as ``NAME.csv`` and ``NAME.mat``, and every run's provenance in
+    ``runs.json``."""
+    from flexlab.runs import json_default
+
+    for name, run in runs.items():
+        run.to_csv(data_dir / f"{name}.csv")
+        run.to_mat(data_dir / f"{name}.mat")
+    meta = {name: run.meta for name, run in runs.items()}
+    (data_dir / "runs.json").write_text(json.dumps(meta, indent=1, default=json_default) + "\n",
+                                        encoding="utf-8")
+
+
+def write_report_files(page: str, folder: Path, *, pdf: bool = False) -> None:
+    """``report.html`` (and ``report.pdf``) of ``page`` in ``folder``."""
+    from flexlab.runs import atomic_write
+
+    atomic_write(folder / "report.html", lambda f: f.write(page))
+    if pdf:
+        from flexlab.report.pdf import write_pdf
+
+        write_pdf(page, folder / "report.pdf")
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:

@@ -14,14 +14,15 @@ from matplotlib.figure import Figure
 from flexlab.plotting.figures import (
     Trace,
     overlay_figure,
-    save_png,
     stacked_figure,
     tracking_figure,
     validation_figure,
 )
+from flexlab.plotting.render import render_figure
+from flexlab.plotting.style import styled, styled_figure
 from flexlab.report.html import Report, pass_fail
 from flexlab.report.rotary_flexible_link import _STAGE_TITLES
-from flexlab.report.text import matrix_text as _matrix
+from flexlab.report.text import matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 from flexlab.units import DEG_PER_RAD
@@ -43,14 +44,16 @@ def sweep_figure(run) -> Figure:
         height_ratios=(0.8, 1.0, 0.6))
 
 
+@styled
 def spectrum_figure(ident, *, true_frequency_Hz: float | None = None) -> Figure:
     """The power spectrum of alpha with the peak (and the twin's true frequency) marked."""
     s = ident.spectrum
     f, p = s.frequency_Hz, s.values
     lo, hi = ident.band_Hz
     keep = (f > 0) & (f <= 2 * hi)  # the DC bin is empty (mean removed)
-    fig = Figure(figsize=(8.0, 3.6), layout="constrained")
-    ax = fig.subplots()
+    fig, (ax,) = styled_figure(panel_height_in=2.5, title=(
+        f"Power spectrum of the arm deflection (N = {s.n_samples}, FFT length "
+        f"{s.n_fft}, resolution {s.resolution_Hz * 1000:.1f} mHz)"))
     floor = max(float(np.percentile(p[keep], 1)), 1e-12 * float(p[keep].max()))
     ax.semilogy(f[keep], np.maximum(p[keep], floor), color="#1f77b4", lw=1.0,
                 label="power spectrum of α")
@@ -66,13 +69,12 @@ def spectrum_figure(ident, *, true_frequency_Hz: float | None = None) -> Figure:
     ax.set_ylabel("power P = 2|Y|²/N (rad²)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"Power spectrum of the arm deflection (N = {s.n_samples}, FFT length "
-                 f"{s.n_fft}, resolution {s.resolution_Hz * 1000:.1f} mHz)", fontsize=11)
     return fig
 
 
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
+def build(result, *, lab_title: str, figures_dir: Path, renderer=None) -> Report:
+    """Assemble the report and write its figures to ``figures_dir`` (through ``renderer``,
+    a :class:`~flexlab.plotting.render.FigureRenderer`, when given)."""
     r = result.results
     rep = Report(f"{lab_title} lab report")
     rig = r["rig"]
@@ -80,8 +82,10 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     ident = r["identification"]
     used, nominal = r["parameters"]["used"], r["parameters"]["nominal"]
 
-    def fig(name: str, figure) -> bytes:
-        return save_png(figure, figures_dir / f"{name}.png")
+    def fig(name: str, figure):
+        if renderer is not None:
+            return renderer.submit(figure, name=name)
+        return render_figure(figure, name=name, folder=figures_dir)
 
     rep.paragraph(
         f"Rig: {rig.get('kind', 'unknown')}"
@@ -140,7 +144,7 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     rep.table(["description", "symbol", "value", "unit"], [
         ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
         ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        *[["state-space matrix", k, f"<pre>{_matrix(model[k])}</pre>", ""] for k in "ABCD"],
+        *[["state-space matrix", k, matrix_mathml(model[k]), ""] for k in "ABCD"],
         ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
     ], caption="Workbook Table 1: modelling results", raw_cells=True)
     rep.paragraph(f"The open-loop system is {model['stability']}; the controllability matrix has "
@@ -178,11 +182,11 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
         ["desired poles", "DP", _poles(d["desired_poles"])],
         ["desired characteristic polynomial", "", poly(d["characteristic_polynomial"])],
         ["open-loop characteristic polynomial", "", poly(d["open_loop_polynomial"])],
-        ["controllability matrix", "T", f"<pre>{_matrix(d['T'])}</pre>"],
-        ["companion matrices", "Ā", f"<pre>{_matrix(d['A_companion'])}</pre>"],
-        ["", "B̄", f"<pre>{_matrix(np.reshape(d['B_companion'], (-1, 1)))}</pre>"],
-        ["companion controllability matrix", "Tc", f"<pre>{_matrix(d['Tc'])}</pre>"],
-        ["transformation matrix", "W", f"<pre>{_matrix(d['W'])}</pre>"],
+        ["controllability matrix", "T", matrix_mathml(d['T'])],
+        ["companion matrices", "Ā", matrix_mathml(d['A_companion'])],
+        ["", "B̄", matrix_mathml(np.reshape(d['B_companion'], (-1, 1)))],
+        ["companion controllability matrix", "Tc", matrix_mathml(d['Tc'])],
+        ["transformation matrix", "W", matrix_mathml(d['W'])],
         ["companion gain", "Kc", f"[{', '.join(f'{v:.5g}' for v in d['Kc'])}]"],
         ["control gain", "K", f"[{', '.join(f'{v:.5g}' for v in d['K'])}]"],
         ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"])],
@@ -221,7 +225,7 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
           ["desired poles", "DP", _poles(d["desired_poles"]), "rad/s"],
           ["companion gain", "Kc", f"[{', '.join(f'{v:.4g}' for v in d['Kc'])}]", ""],
           ["<b>Control design</b>", "", "", ""],
-          ["transformation matrix", "W", f"<pre>{_matrix(d['W'])}</pre>", ""],
+          ["transformation matrix", "W", matrix_mathml(d['W']), ""],
           ["control gain", "K", k_text, ""],
           ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"]), "rad/s"]]
     for title, st in (("Simulation", "simulation"), ("Implementation (rig, full state)",

@@ -9,12 +9,12 @@ import numpy as np
 from flexlab.plotting.figures import (
     free_oscillation_figure,
     overlay_figure,
-    save_png,
     tracking_figure,
     validation_figure,
 )
+from flexlab.plotting.render import render_figure
 from flexlab.report.html import Report, pass_fail
-from flexlab.report.text import matrix_text as _matrix
+from flexlab.report.text import matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 
@@ -29,18 +29,18 @@ _STAGE_TITLES = {"simulation": "Simulation on the model",
 
 
 
-def build(result, *, lab_title: str, figures_dir: Path) -> Report:
-    """Assemble the report and write its figures to ``figures_dir``."""
+def build(result, *, lab_title: str, figures_dir: Path, renderer=None) -> Report:
+    """Assemble the report and write its figures to ``figures_dir`` (through ``renderer``,
+    a :class:`~flexlab.plotting.render.FigureRenderer`, when given)."""
     r = result.results
     rep = Report(f"{lab_title} lab report")
     rig = r["rig"]
     true = rig.get("true_parameters", {})
     ident = r["identification"]
-    figs: dict[str, bytes] = {}
-
-    def fig(name: str, figure) -> bytes:
-        figs[name] = save_png(figure, figures_dir / f"{name}.png")
-        return figs[name]
+    def fig(name: str, figure):
+        if renderer is not None:
+            return renderer.submit(figure, name=name)
+        return render_figure(figure, name=name, folder=figures_dir)
 
     # --- summary ---------------------------------------------------------------------
     rep.paragraph(
@@ -116,10 +116,10 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
     t1 = rep.table(["description", "symbol", "value", "unit"], [
         ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
         ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        ["state-space matrix", "A", f"<pre>{_matrix(model['A'])}</pre>", ""],
-        ["state-space matrix", "B", f"<pre>{_matrix(model['B'])}</pre>", ""],
-        ["state-space matrix", "C", f"<pre>{_matrix(model['C'])}</pre>", ""],
-        ["state-space matrix", "D", f"<pre>{_matrix(model['D'])}</pre>", ""],
+        ["state-space matrix", "A", matrix_mathml(model['A']), ""],
+        ["state-space matrix", "B", matrix_mathml(model['B']), ""],
+        ["state-space matrix", "C", matrix_mathml(model['C']), ""],
+        ["state-space matrix", "D", matrix_mathml(model['D']), ""],
         ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
     ], caption="Workbook Table 1: modelling results", raw_cells=True)
     rep.paragraph(f"The open-loop system is {model['stability']} (one pole at the origin: the "
@@ -261,7 +261,7 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
               caption="Workbook Table 2: control results", raw_cells=True)
 
     cut = r["config"]["derivative_cutoff_rad_s"]
-    rep.heading("7. Method notes")
+    rep.heading("Method notes", appendix=True)
     rep.paragraph(
         "Step metrics are measured for each step of the square wave against the commanded "
         "level, also for steps that start from -30 deg: settling time is the last exit from "
@@ -277,8 +277,8 @@ def build(result, *, lab_title: str, figures_dir: Path) -> Report:
         "bursts on the rig are single encoder counts (0.088 deg) differentiated by the θ̇ "
         "filter.", css_class="note")
 
-    # --- vibration analysis of lab 003 (sections 8-12) ------------------------------------
+    # --- vibration analysis of lab 003 (sections 7-11) ------------------------------------
     from flexlab.report.link_vibration import add_sections
 
-    add_sections(rep, result, fig, first_section=8)
+    add_sections(rep, result, fig, first_section=7)
     return rep

@@ -11,6 +11,19 @@ def matrix_text(m) -> str:
     return "\n".join("[" + "  ".join(f"{v:10.4g}" for v in row) + "]" for row in rows)
 
 
+def matrix_mathml(m, *, digits: int = 4) -> str:
+    """A matrix as MathML (a bracketed table), for a raw table cell or paragraph.
+
+    Examples
+    --------
+    >>> matrix_mathml([[1, 0], [0, 1]]).count("<mtr>")
+    2
+    """
+    from flexlab.report.mathml import latex_to_mathml, matrix_latex
+
+    return latex_to_mathml(matrix_latex(m, digits=digits))
+
+
 def poles_text(pairs) -> str:
     """Poles given as ``[re, im]`` pairs, e.g. ``-6.581 - 15.882j, -0.870``."""
     return ", ".join(f"{a:.3f}" if abs(b) < 1e-9 else

@@ -1,0 +1,78 @@
+"""Time to build each lab's report (figures included) from a finished lab run.
+
+Usage::
+
+    python benchmarks/report_build.py [--repeat N] [--labs LAB ...] [--json FILE]
+
+For each lab, ``run_lab()`` runs once on the virtual twin (seed 0), then
+``build_report`` is timed ``N`` times into a temporary folder: wall time and the
+process's CPU time (the CPU time is what this process used, so it stays meaningful on
+a machine shared with other work). The script uses only ``run_lab`` and
+``flexlab.report.lab_report.build_report``, so the same file times an older checkout
+(``PYTHONPATH=that/src python benchmarks/report_build.py``) for a before/after table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+LABS = ("rotary-flexible-link", "rotary-flexible-joint", "linear-flexible-joint")
+
+
+def time_lab(lab: str, repeat: int) -> dict:
+    """Build ``lab``'s report ``repeat`` times after one warm-up build."""
+    import flexlab
+    import flexlab.labs.registry as registry
+    from flexlab.report.lab_report import build_report
+
+    module = registry.get_lab(lab).load()
+    result = module.run_lab()
+    title = registry.get_lab(lab).title
+    walls, cpus, sizes, figures = [], [], [], 0
+    for i in range(repeat + 1):
+        with tempfile.TemporaryDirectory() as tmp:
+            w0, c0 = time.perf_counter(), time.process_time()
+            rep = build_report(result, lab_title=title, figures_dir=Path(tmp))
+            page = rep.to_html()
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            figures = len(list(Path(tmp).glob("*.png")))
+        if i:  # the first build warms caches (fonts, imports)
+            walls.append(wall)
+            cpus.append(cpu)
+            sizes.append(len(page.encode("utf-8")))
+    return {"lab": lab, "flexlab": getattr(flexlab, "__file__", ""), "figures": figures,
+            "wall_best_s": min(walls), "wall_median_s": statistics.median(walls),
+            "cpu_best_s": min(cpus), "cpu_median_s": statistics.median(cpus),
+            "html_bytes": sizes[-1], "repeat": repeat}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--labs", nargs="+", default=list(LABS), choices=LABS)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args(argv)
+    rows = []
+    print(f"{'lab':24s} {'figs':>4s} {'wall best':>10s} {'wall med':>9s} {'cpu best':>9s} "
+          f"{'cpu med':>8s} {'HTML':>8s}")
+    for lab in args.labs:
+        row = time_lab(lab, args.repeat)
+        rows.append(row)
+        print(f"{lab:24s} {row['figures']:4d} {row['wall_best_s']:9.2f}s "
+              f"{row['wall_median_s']:8.2f}s {row['cpu_best_s']:8.2f}s "
+              f"{row['cpu_median_s']:7.2f}s {row['html_bytes'] / 1e6:6.2f}MB", flush=True)
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", file=sys.stderr)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,224 @@
+"""Render a figure once to PNG (for ``figures/``) and SVG (for the HTML and the PDF).
+
+A figure built with a layout engine (``layout="constrained"``) is laid out once and
+then frozen, so that the second format does not pay for the layout again.
+
+Examples
+--------
+>>> from flexlab.plotting.style import styled_figure
+>>> fig, (ax,) = styled_figure()
+>>> _ = ax.plot([0, 1], [0, 1])
+>>> out = render_figure(fig, name="line")
+>>> out.png[:4] == b"\\x89PNG" and out.svg.lstrip().startswith("<?xml")
+True
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from flexlab.plotting.style import PNG_DPI, figure_style
+
+
+@dataclass(frozen=True)
+class RenderedFigure:
+    """A figure rendered to PNG bytes and SVG text, and where they were written.
+
+    Attributes
+    ----------
+    name : str
+        File stem (``fig3_validation_step``).
+    png : bytes
+        PNG at ``dpi``.
+    svg : str
+        The SVG document as matplotlib writes it.
+    dpi : int
+        Resolution of the PNG.
+    width_in, height_in : float
+        Size of the figure.
+    png_path, svg_path : Path or None
+        Files written, if a folder was given.
+    """
+
+    name: str
+    png: bytes
+    svg: str
+    dpi: int
+    width_in: float
+    height_in: float
+    png_path: Path | None = None
+    svg_path: Path | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        """Name, size and files (not the image data)."""
+        return {"name": self.name, "dpi": self.dpi, "width_in": self.width_in,
+                "height_in": self.height_in,
+                "png": None if self.png_path is None else str(self.png_path),
+                "svg": None if self.svg_path is None else str(self.svg_path)}
+
+
+def freeze_layout(fig: Figure) -> None:
+    """Run ``fig``'s layout engine once, then keep the positions it found."""
+    if fig.get_layout_engine() is None:
+        return
+    with figure_style():
+        fig.draw_without_rendering()
+    fig.set_layout_engine("none")
+
+
+def render_figure(fig: Figure, *, name: str, folder: str | os.PathLike | None = None,
+                  dpi: int = PNG_DPI) -> RenderedFigure:
+    """Render ``fig`` to PNG and SVG (and write ``folder/name.png``, ``.svg``).
+
+    Parameters
+    ----------
+    fig : Figure
+    name : str
+        File stem.
+    folder : path, optional
+        Where to write the two files (nothing is written without it).
+    dpi : int
+        PNG resolution (default :data:`~flexlab.plotting.style.PNG_DPI`).
+
+    Returns
+    -------
+    RenderedFigure
+    """
+    freeze_layout(fig)
+    with figure_style():
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+        png = buf.getvalue()
+        sbuf = io.StringIO()
+        fig.savefig(sbuf, format="svg", metadata={"Date": None, "Creator": None})
+        svg = sbuf.getvalue()
+    png_path = svg_path = None
+    if folder is not None:
+        folder = Path(folder)
+        png_path, svg_path = folder / f"{name}.png", folder / f"{name}.svg"
+        png_path.write_bytes(png)
+        svg_path.write_text(svg, encoding="utf-8")
+    w, h = fig.get_size_inches()
+    return RenderedFigure(name=name, png=png, svg=svg, dpi=dpi, width_in=float(w),
+                          height_in=float(h), png_path=png_path, svg_path=svg_path)
+
+
+def _render_pickled(data: bytes, name: str, folder: str | None, dpi: int) -> RenderedFigure:
+    """Worker side of :class:`FigureRenderer`: unpickle a figure and render it."""
+    import pickle
+
+    return render_figure(pickle.loads(data), name=name, folder=folder, dpi=dpi)
+
+
+class PendingFigure:
+    """A figure being rendered: :meth:`result` waits for its :class:`RenderedFigure`."""
+
+    def __init__(self, name: str, future=None, done: RenderedFigure | None = None) -> None:
+        self.name = name
+        self._future = future
+        self._done = done
+
+    def result(self) -> RenderedFigure:
+        """The rendered figure (waits for the worker if needed)."""
+        if self._done is None:
+            self._done = self._future.result()
+            self._future = None
+        return self._done
+
+    @property
+    def svg(self) -> str:
+        """The SVG text (waits)."""
+        return self.result().svg
+
+    @property
+    def png(self) -> bytes:
+        """The PNG bytes (waits)."""
+        return self.result().png
+
+
+def default_workers() -> int:
+    """Worker processes worth using: 2 where processes fork cheaply (Linux), else 0."""
+    import multiprocessing as mp
+
+    cores = os.cpu_count() or 1
+    return min(2, cores) if cores > 1 and "fork" in mp.get_all_start_methods() else 0
+
+
+class FigureRenderer:
+    """Render figures to PNG and SVG, in worker processes when that pays.
+
+    Building a figure (its artists) stays in the caller; the drawing, which is most of
+    the cost, goes to ``workers`` forked processes (the figure travels pickled, a few
+    milliseconds). With ``workers=0``, or if a figure cannot be pickled, it is drawn
+    in this process. Use as a context manager, or call :meth:`close`.
+
+    Examples
+    --------
+    >>> from flexlab.plotting.style import styled_figure
+    >>> with FigureRenderer(None, workers=0) as renderer:
+    ...     fig, (ax,) = styled_figure()
+    ...     pending = renderer.submit(fig, name="empty")
+    >>> pending.result().name
+    'empty'
+    """
+
+    def __init__(self, folder: str | os.PathLike | None, *, workers: int | None = None,
+                 dpi: int = PNG_DPI) -> None:
+        self.folder = None if folder is None else str(folder)
+        self.dpi = dpi
+        self.workers = default_workers() if workers is None else int(workers)
+        self._pool = None
+        self._pending: list[PendingFigure] = []
+
+    def _executor(self):
+        if self._pool is None and self.workers > 0:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"))
+        return self._pool
+
+    def submit(self, fig: Figure, *, name: str) -> PendingFigure:
+        """Start rendering ``fig`` as ``name``; returns at once (or after, when serial)."""
+        import pickle
+
+        pool = self._executor()
+        if pool is not None:
+            freeze_layout(fig)
+            try:
+                data = pickle.dumps(fig)
+            except Exception:  # an artist that does not pickle: draw it here
+                data = None
+            if data is not None:
+                pending = PendingFigure(name, pool.submit(_render_pickled, data, name,
+                                                          self.folder, self.dpi))
+                self._pending.append(pending)
+                return pending
+        pending = PendingFigure(name, done=render_figure(fig, name=name, folder=self.folder,
+                                                         dpi=self.dpi))
+        self._pending.append(pending)
+        return pending
+
+    def wait(self) -> list[RenderedFigure]:
+        """Wait for every figure submitted so far; returns them in order."""
+        return [p.result() for p in self._pending]
+
+    def close(self) -> None:
+        """Wait for the figures and stop the workers."""
+        try:
+            self.wait()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown()
+                self._pool = None
+
+    def __enter__(self) -> FigureRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
