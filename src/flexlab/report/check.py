@@ -28,6 +28,7 @@ import re
 from dataclasses import dataclass, field
 from html.parser import HTMLParser
 
+_SPACED = {"mtd", "mtr", "mo", "br", "li", "td", "th"}
 _VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
          "track", "wbr"}
 
@@ -40,7 +41,15 @@ class _Node:
     children: list = field(default_factory=list)  # _Node or str
 
     def text(self) -> str:
-        return "".join(c if isinstance(c, str) else c.text() for c in self.children)
+        parts = []
+        for c in self.children:
+            if isinstance(c, str):
+                parts.append(c)
+            elif c.tag in _SPACED:  # keep the entries of a matrix apart
+                parts.append(f" {c.text()} ")
+            else:
+                parts.append(c.text())
+        return "".join(parts)
 
     def iter(self, tag: str | None = None):
         for c in self.children:

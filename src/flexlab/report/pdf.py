@@ -44,10 +44,14 @@ def check_pdf_available() -> None:
 
 
 def _math_svg(mathml: str) -> str:
+    import warnings
+
     import ziamath
 
     display = 'display="block"' in mathml
-    svg = ziamath.Math(mathml, size=15 if display else 13).svg()
+    with warnings.catch_warnings():  # ziamath finds its font through a deprecated call
+        warnings.simplefilter("ignore", DeprecationWarning)
+        svg = ziamath.Math(mathml, size=15 if display else 13).svg()
     data = base64.b64encode(svg.encode("utf-8")).decode("ascii")
     cls = "math-block" if display else "math-inline"
     return f'<img class="{cls}" alt="equation" src="data:image/svg+xml;base64,{data}">'

@@ -1,0 +1,142 @@
+"""The three labs' reports as documents: structure, MathML, PDF without split tables, the
+numbers in the tables against results.json, hidden truth, and a rebuild from the folder."""
+
+import json
+import re
+from dataclasses import replace
+
+import pytest
+
+from flexlab.labs.registry import get_lab
+from flexlab.report.check import check_html, read_tables, split_tables
+from flexlab.report.meta import ReportOptions, TitleBlock
+from flexlab.report.outputs import write_lab_outputs
+from flexlab.report.rebuild import load_results_folder, rebuild_report
+
+LABS = ("rotary-flexible-link", "rotary-flexible-joint", "linear-flexible-joint")
+TITLE = TitleBlock(student="Ada Lovelace", group="B3", course="MECH 467",
+                   instructor="N. Wiener", date="2026-12-15")
+
+
+@pytest.fixture(scope="module", params=LABS)
+def lab(request, tmp_path_factory):
+    info = get_lab(request.param)
+    result = info.load().run_lab()
+    out = tmp_path_factory.mktemp(request.param) / "out"
+    write_lab_outputs(result, out, lab_title=info.title,
+                      options=ReportOptions(title_block=TITLE, pdf=True))
+    return request.param, result, out
+
+
+def test_report_passes_the_structural_checks_and_has_mathml(lab):
+    _, _, out = lab
+    page = (out / "report.html").read_text()
+    check = check_html(page)
+    assert check.problems == ()
+    assert check.equations >= 2  # the state-space matrices at least
+    assert "<dt>Student</dt><dd>Ada Lovelace</dd>" in page
+    assert re.search(r"flexlab \d+\.\d+\.\d+ · [a-z-]+ · virtual rig, seed 0 · built ", page)
+
+
+def test_pdf_opens_and_no_table_is_split(lab):
+    from pypdf import PdfReader
+
+    _, _, out = lab
+    reader = PdfReader(str(out / "report.pdf"))
+    assert len(reader.pages) > 3
+    assert split_tables(out / "report.pdf") == []
+
+
+def test_figures_are_200_dpi_png_and_svg(lab):
+    from PIL import Image
+
+    _, _, out = lab
+    pngs = sorted((out / "figures").glob("*.png"))
+    assert pngs and len(pngs) == len(list((out / "figures").glob("*.svg")))
+    for p in pngs:
+        dpi = Image.open(p).info["dpi"]
+        assert round(dpi[0]) >= 200
+
+
+def _number(cell: str) -> float:
+    return float(cell.replace("−", "-"))
+
+
+#: Where each lab's report shows the stiffness: (caption contains, first cell, value column).
+STIFFNESS_ROW = {"rotary-flexible-link": ("modelling results", "stiffness", 2),
+                 "rotary-flexible-joint": ("modelling results", "stiffness", 2),
+                 "linear-flexible-joint": ("Identify(p1, p2, Period)", "Ks = Mc2 ω_n²", 1)}
+
+
+def test_model_tables_show_the_identified_numbers(lab):
+    """The stiffness and the A matrix against results.json: a wrong number in the page fails."""
+    name, result, out = lab
+    r = json.loads((out / "results.json").read_text())
+    tables = read_tables((out / "report.html").read_text())
+    caption, first, col = STIFFNESS_ROW[name]
+    table = next(t for t in tables if caption in t.caption)
+    assert _number(table.row(first)[col]) == pytest.approx(r["parameters"]["used"]["Ks"],
+                                                            rel=5e-4)
+    model = next(t for t in tables if any(row[1:2] == ("A",) for row in t.rows))
+    a_cell = next(row[2] for row in model.rows if row[1:2] == ("A",))
+    shown = [_number(v.replace(" ", "")) for v in re.findall(r"[−-]? ?\d+(?:\.\d+)?", a_cell)]
+    expected = [v for row in r["model"]["A"] for v in row]
+    assert len(shown) == len(expected)
+    for v, e in zip(shown, expected, strict=True):
+        assert v == pytest.approx(e, rel=5e-4, abs=1e-12)
+
+
+def test_specification_table_shows_the_measured_values(lab):
+    name, _, out = lab
+    r = json.loads((out / "results.json").read_text())
+    t = next(t for t in read_tables((out / "report.html").read_text())
+             if t.caption.startswith(f"Table {t.id.split('-')[1]}: Specification checks"))
+    shown = [row for row in t.rows if row[1] and row[3] not in ("", "n/a")]
+    stages = [k for k in r if isinstance(r[k], dict) and "specs" in r[k]]
+    expected = [v["value"] for s in stages for v in r[s]["specs"].values()
+                if isinstance(v["value"], float)]
+    values = [_number(row[3]) for row in shown]
+    assert len(values) == len(expected)
+    for v, e in zip(values, expected, strict=True):
+        assert v == pytest.approx(e, rel=5e-4, abs=1e-9)
+
+
+SENTINEL = 9.87654321
+
+
+def test_hide_truth_leaves_no_true_value_in_the_page(lab, tmp_path):
+    """The twin's truth replaced by a sentinel: shown without --hide-truth, gone with it."""
+    from flexlab.report.lab_report import build_report
+
+    name, result, _ = lab
+    results = json.loads(json.dumps(result.results))
+    results["rig"]["true_parameters"] = {k: SENTINEL for k in results["rig"]["true_parameters"]}
+    marked = replace(result, results=results)
+    title = get_lab(name).title
+    shown = build_report(marked, lab_title=title, figures_dir=tmp_path,
+                         options=ReportOptions()).to_html()
+    hidden = build_report(marked, lab_title=title, figures_dir=tmp_path,
+                          options=ReportOptions(hide_truth=True)).to_html()
+    def visible(page):  # the text a reader sees (figure labels included, path data not)
+        return re.sub(r"<[^>]+>", " ", page)
+
+    sentinel = r"(?<![\d.])9\.87"
+    assert re.search(sentinel, visible(shown))  # the report does show the truth by default
+    assert not re.search(sentinel + r"|true Ks|identification error", visible(hidden))
+
+
+def test_rebuild_from_the_folder_gives_the_same_tables_and_text(lab):
+    _, _, out = lab
+    before = (out / "report.html").read_text()
+    folder = load_results_folder(out)
+    assert set(folder.runs) == {p.stem for p in (out / "data").glob("*.csv")}
+    paths = rebuild_report(out, options=ReportOptions(title_block=TITLE))
+    after = paths["report"].read_text()
+    assert read_tables(after) == read_tables(before)
+
+    def text(page):
+        page = re.sub(r"<svg.*?</svg>", "", page, flags=re.S)
+        return re.sub(r"built [^<·]*", "", re.sub(r"<[^>]+>", " ", page)).split()
+
+    assert text(after) == text(before)
+    assert not (out / "report.pdf").exists()  # the old PDF no longer matched: removed
