@@ -59,7 +59,7 @@ def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]
     >>> len(fig.axes)
     1
     """
-    fig, axes = styled_figure(nrows=len(panels), panel_height_in=height_per_panel * 0.85,
+    fig, axes = styled_figure(nrows=len(panels), panel_height_in=height_per_panel * 0.7,
                               height_ratios=height_ratios, title=title)
     for ax, (ylabel, traces, limits) in zip(axes, panels, strict=True):
         handles, labels = [], []

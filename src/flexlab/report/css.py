@@ -23,7 +23,8 @@ dl.title-fields dd{margin:0;min-width:16em}
 dl.title-fields dd.blank{border-bottom:1px solid #888}
 nav.toc{background:var(--soft);padding:.6em 1.2em;margin:1em 0 1.6em 0}
 nav.toc h2{border:0;margin:.2em 0 .4em 0;font-size:1.1em}
-nav.toc ol{margin:.1em 0;padding-left:1.3em}
+nav.toc ol{margin:.1em 0;padding-left:0;list-style:none}
+nav.toc ol ol{padding-left:1.3em}
 nav.toc li{margin:.1em 0}
 nav.toc a{text-decoration:none;color:#124}
 table{border-collapse:collapse;margin:.6em 0 1.4em 0;font-size:.92em}
@@ -52,8 +53,10 @@ font-size:.85em;color:#555}
 
 PRINT = """
 @page{size:A4;margin:18mm 16mm 20mm 16mm;
-@bottom-right{content:"page " counter(page) " of " counter(pages);font-size:8pt;color:#555}
-@bottom-left{content:var(--footer-text, "");font-size:8pt;color:#555}}
+@bottom-right{content:"page " counter(page) " of " counter(pages);font-size:8pt;color:#555;
+font-family:'DejaVu Sans',sans-serif}
+@bottom-left{content:var(--footer-text, "");font-size:8pt;color:#555;
+font-family:'DejaVu Sans',sans-serif}}
 @media print{
 body{max-width:none;margin:0;padding:0;font-size:10pt;line-height:1.35}
 h1,h2,h3,h4,h5,h6{break-after:avoid;page-break-after:avoid;break-inside:avoid}

@@ -40,6 +40,7 @@ def latex_to_mathml(latex: str, *, display: bool = False) -> str:
     from latex2mathml.converter import convert
 
     mathml = convert(latex, display="block" if display else "inline")
+    mathml = mathml.replace("<mo>&#x0002F;</mo>", '<mo lspace="0" rspace="0">&#x0002F;</mo>')
     if display:  # integrals and sums at display size
         mathml = _INT_OPS.sub(r'<mo largeop="true" movablelimits="false">\1</mo>', mathml)
     return mathml
