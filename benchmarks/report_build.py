@@ -5,9 +5,9 @@ Usage::
     python benchmarks/report_build.py [--repeat N] [--labs LAB ...] [--json FILE]
 
 For each lab, ``run_lab()`` runs once on the virtual twin (seed 0), then
-``build_report`` is timed ``N`` times into a temporary folder: wall time and the
-process's CPU time (the CPU time is what this process used, so it stays meaningful on
-a machine shared with other work). The script uses only ``run_lab`` and
+``build_report`` is timed ``N`` times into a temporary folder: wall time and CPU
+time (this process and its figure workers; the CPU time stays meaningful on a machine
+shared with other work, the wall time does not). The script uses only ``run_lab`` and
 ``flexlab.report.lab_report.build_report``, so the same file times an older checkout
 (``PYTHONPATH=that/src python benchmarks/report_build.py``) for a before/after table.
 """
@@ -15,8 +15,10 @@ a machine shared with other work). The script uses only ``run_lab`` and
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -26,8 +28,17 @@ from pathlib import Path
 LABS = ("rotary-flexible-link", "rotary-flexible-joint", "linear-flexible-joint")
 
 
-def time_lab(lab: str, repeat: int) -> dict:
-    """Build ``lab``'s report ``repeat`` times after one warm-up build."""
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def time_lab(lab: str, repeat: int, workers: int | None = None) -> dict:
+    """Build ``lab``'s report ``repeat`` times after one warm-up build.
+
+    CPU time counts this process and the figure workers it started (``workers``: passed
+    to ``build_report`` where it takes it).
+    """
     import flexlab
     import flexlab.labs.registry as registry
     from flexlab.report.lab_report import build_report
@@ -35,19 +46,26 @@ def time_lab(lab: str, repeat: int) -> dict:
     module = registry.get_lab(lab).load()
     result = module.run_lab()
     title = registry.get_lab(lab).title
+    kwargs = {"lab_title": title}
+    if "workers" in inspect.signature(build_report).parameters:
+        kwargs["workers"] = workers
+    elif workers:
+        raise SystemExit("this checkout's build_report draws in one process (no workers=)")
     walls, cpus, sizes, figures = [], [], [], 0
     for i in range(repeat + 1):
         with tempfile.TemporaryDirectory() as tmp:
-            w0, c0 = time.perf_counter(), time.process_time()
-            rep = build_report(result, lab_title=title, figures_dir=Path(tmp))
+            w0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu()
+            rep = build_report(result, figures_dir=Path(tmp), **kwargs)
             page = rep.to_html()
-            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            wall = time.perf_counter() - w0
+            cpu = time.process_time() - c0 + _children_cpu() - k0
             figures = len(list(Path(tmp).glob("*.png")))
         if i:  # the first build warms caches (fonts, imports)
             walls.append(wall)
             cpus.append(cpu)
             sizes.append(len(page.encode("utf-8")))
     return {"lab": lab, "flexlab": getattr(flexlab, "__file__", ""), "figures": figures,
+            "workers": kwargs.get("workers"),
             "wall_best_s": min(walls), "wall_median_s": statistics.median(walls),
             "cpu_best_s": min(cpus), "cpu_median_s": statistics.median(cpus),
             "html_bytes": sizes[-1], "repeat": repeat}
@@ -57,13 +75,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--labs", nargs="+", default=list(LABS), choices=LABS)
+    ap.add_argument("--workers", type=int, default=None,
+                    help="figure worker processes (default: the library's choice)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     rows = []
     print(f"{'lab':24s} {'figs':>4s} {'wall best':>10s} {'wall med':>9s} {'cpu best':>9s} "
           f"{'cpu med':>8s} {'HTML':>8s}")
     for lab in args.labs:
-        row = time_lab(lab, args.repeat)
+        row = time_lab(lab, args.repeat, args.workers)
         rows.append(row)
         print(f"{lab:24s} {row['figures']:4d} {row['wall_best_s']:9.2f}s "
               f"{row['wall_median_s']:8.2f}s {row['cpu_best_s']:8.2f}s "

@@ -14,6 +14,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
@@ -131,8 +132,6 @@ def styled(func):
     >>> empty().axes[0].yaxis.label.get_fontsize() == RC["axes.labelsize"]
     True
     """
-    import functools
-
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         with figure_style():

@@ -6,9 +6,11 @@ Examples
 >>> from flexlab.plotting.style import styled_figure
 >>> fig, (ax,) = styled_figure()
 >>> t = np.linspace(0, 10, 20_001)
->>> handle = draw_trace(ax, Trace(t, np.sin(t), "sine"))
->>> isinstance(handle, tuple)  # drawn as band + mean line
+>>> chatter = np.sin(t) + 0.3 * np.sign(np.sin(800 * t))
+>>> isinstance(draw_trace(ax, Trace(t, chatter, "chatter")), tuple)  # band + mean line
 True
+>>> isinstance(draw_trace(ax, Trace(t, np.sin(t), "smooth")), tuple)  # the line alone
+False
 """
 
 from __future__ import annotations
