@@ -51,3 +51,15 @@ def test_footer_from_results():
     assert f.text() == ("flexlab 0.1.0 · rotary-flexible-joint · virtual rig, seed 1 · "
                         "built 2026-12-15 10:00")
     assert ReportOptions(hide_truth=True).to_dict()["hide_truth"] is True
+
+
+def test_report_options_from_the_command_line(tmp_path):
+    from flexlab.report.assemble import report_options
+
+    p = tmp_path / "t.toml"
+    p.write_text('student = "File"\ncourse = "MECH 467"\n')
+    opts = report_options(student="Option", title_file=p, hide_truth=True, pdf=True)
+    assert opts.title_block == TitleBlock(student="Option", course="MECH 467")
+    assert opts.hide_truth and opts.pdf
+    with pytest.raises(DataError, match="does not exist"):
+        report_options(title_file=tmp_path / "none.toml")

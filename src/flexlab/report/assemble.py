@@ -37,3 +37,37 @@ def finish_report(rep: Report, results: Mapping[str, Any],
     rep.hide_truth = rep.hide_truth or options.hide_truth
     rep.footer = footer_from_results(results, built=options.built)
     return rep
+
+
+def report_options(*, student: str | None = None, group: str | None = None,
+                   course: str | None = None, instructor: str | None = None,
+                   date: str | None = None, title_file=None, hide_truth: bool = False,
+                   pdf: bool = False) -> ReportOptions:
+    """The report options of the command line, checked before anything runs.
+
+    The title block is read from ``title_file`` (TOML, see
+    :func:`~flexlab.report.meta.load_title_block`) and the fields given here replace the
+    file's. With ``pdf`` the PDF writer is checked to be installed.
+
+    Raises
+    ------
+    DataError
+        The title file is missing or wrong (one line saying what).
+    MissingDependencyError
+        ``pdf`` without the PDF extra (one line saying what to install).
+
+    Examples
+    --------
+    >>> report_options(student="Ada Lovelace", hide_truth=True).title_block.student
+    'Ada Lovelace'
+    """
+    from flexlab.report.meta import TitleBlock, load_title_block
+
+    block = load_title_block(title_file) if title_file is not None else TitleBlock()
+    block = block.merged(TitleBlock(student=student, group=group, course=course,
+                                    instructor=instructor, date=date))
+    if pdf:
+        from flexlab.report.pdf import check_pdf_available
+
+        check_pdf_available()
+    return ReportOptions(title_block=block, hide_truth=hide_truth, pdf=pdf)
