@@ -89,10 +89,10 @@ def _git_revision() -> dict:
 
 
 def machine_info(blas: dict, load_before, load_after) -> dict:
-    import control
     import numpy
     import scipy
 
+    import control
     import flexlab
 
     try:

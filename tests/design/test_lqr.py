@@ -1,8 +1,8 @@
-import control
 import numpy as np
 import pytest
 import scipy.linalg
 
+import control
 from flexlab.design import diagonal_weights, lqr
 from flexlab.errors import DesignError
 from flexlab.linear import LinearModel
