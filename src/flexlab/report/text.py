@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexlab.report.mathml import latex_to_mathml, matrix_latex
+
 
 def matrix_text(m) -> str:
     """A matrix as aligned rows in brackets (for a ``<pre>`` block)."""
@@ -19,8 +21,6 @@ def matrix_mathml(m, *, digits: int = 4) -> str:
     >>> matrix_mathml([[1, 0], [0, 1]]).count("<mtr>")
     2
     """
-    from flexlab.report.mathml import latex_to_mathml, matrix_latex
-
     return latex_to_mathml(matrix_latex(m, digits=digits))
 
 
