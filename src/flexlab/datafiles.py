@@ -70,7 +70,10 @@ _TIME_NAMES = ("time", "t")
 _ALIASES = {"voltage": ("vm", "v_m"),  # QUARC scopes call the motor voltage "vm"
             "x_2": ("x2",), "x_c": ("xc",)}  # the cart scopes: data_x2, data_xc (mm)
 #: QUARC-style MAT variables of the cart labs, recorded in millimetres as the lab's scopes.
-_MAT_MM = ("data_x2", "data_xc", "data_dx")
+_MAT_MM = ("data_x2", "data_xc", "data_dx", "data_x2_dot", "data_xc_dot")
+#: Signal names of the QUARC-style MAT variables whose name is not ``data_<signal>``.
+_MAT_NAMES = {"data_vm": "voltage", "data_vm_demand": "voltage_demand", "data_x2": "x_2",
+              "data_xc": "x_c", "data_x2_dot": "x_2_dot", "data_xc_dot": "x_c_dot"}
 _BRACKETED = re.compile(r"(.+?)\s*[(\[]\s*([^)\]]+?)\s*[)\]]")
 
 
@@ -159,18 +162,23 @@ def read_run(path: str | os.PathLike) -> Run:
         to_file = [k for k in mat if f"{k}_rows" in mat]
         if not any(k.startswith("data_") for k in mat) and to_file:
             return _to_file_run(p, mat, to_file[0], meta)
+        simulated = _simulated_first_column(mat)
         for var in sorted(k for k in mat if k.startswith("data_")):
             rec = record_of(p, mat, var)
             tt, cols = rec.time, rec.columns
             t = tt if t is None else t
             if tt.shape != t.shape or not np.allclose(tt, t):
                 raise DataError(f"{p.name}: {var} has other sample times than the rest")
-            name = {"data_vm": "voltage"}.get(var, var[len("data_"):])
-            if name == "theta" and cols.shape[1] >= 2:
-                signals["setpoint"] = _mat_scale("setpoint", cols[:, 0], "deg")
-            signals[name] = _mat_scale(name, cols[:, -1], "deg")
+            name = _MAT_NAMES.get(var, var[len("data_"):])
+            scale = 1e-3 if var in _MAT_MM else 1.0
+            if var in simulated and cols.shape[1] >= 2:
+                signals[f"{name}_model"] = _mat_scale(name, cols[:, 0], "deg") * scale
+            elif name in ("theta", "x_2") and cols.shape[1] >= 2:
+                sp = "setpoint" if name == "theta" else "x_d"
+                signals[sp] = _mat_scale(sp, cols[:, 0], "deg") * scale
+            signals[name] = _mat_scale(name, cols[:, -1], "deg") * scale
         if "setpoint" in signals and np.all(np.isnan(signals["setpoint"])):
-            del signals["setpoint"]  # Run.to_mat fills a missing setpoint with NaN
+            del signals["setpoint"]  # files of flexlab 0.1.0 fill a missing setpoint with NaN
         if t is None:
             raise DataError(f"{p.name} has no data_* variables; it has: "
                             f"{', '.join(sorted(mat)) or '(none)'}")
@@ -303,6 +311,18 @@ def _is_number(cell: str) -> bool:
 
 
 # --- MAT ------------------------------------------------------------------------
+def _simulated_first_column(mat: dict) -> set[str]:
+    """Variables whose first value column is the simulation (``flexlab_columns`` says)."""
+    raw = mat.get("flexlab_columns")
+    text = str(np.asarray(raw).ravel()[0]) if raw is not None and np.size(raw) else ""
+    out = set()
+    for part in text.split(";"):
+        var, _, desc = part.strip().partition(":")
+        if desc.split(",")[1:2] and desc.split(",")[1].strip().startswith("simulated"):
+            out.add(var.strip())
+    return out
+
+
 def _mat_scale(signal: str, values: np.ndarray, mat_units: str) -> np.ndarray:
     if SIGNAL_UNITS.get(signal) in ("rad", "rad/s") and mat_units.lower() == "deg":
         return values * RAD_PER_DEG

@@ -543,6 +543,7 @@ def design_space():
 
 
 def _build_report(result: LabResult, **options):
+    """The lab's report (see :func:`flexlab.report.lab_report.build_report`)."""
     from flexlab.report.linear_flexible_joint import build
 
     return build(result, **options)

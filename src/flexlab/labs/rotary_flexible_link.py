@@ -470,6 +470,7 @@ def design_space():
 
 
 def _build_report(result: LabResult, **options):
+    """The lab's report (see :func:`flexlab.report.lab_report.build_report`)."""
     from flexlab.report.rotary_flexible_link import build
 
     return build(result, **options)

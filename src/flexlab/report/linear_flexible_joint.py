@@ -18,8 +18,7 @@ from flexlab.report.sections import (
     summary_table,
     tracking_figures,
 )
-from flexlab.report.text import fixed
-from flexlab.report.text import matrix_text as _matrix
+from flexlab.report.text import fixed, matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 from flexlab.runs import Run
@@ -119,8 +118,8 @@ def model_section(ctx: ReportContext) -> None:
     rep.table(["description", "symbol", "value", "unit"], [
         ["lumped masses", "Mc, Mc2", f"{used['Mc']:.4f}, {used['Mc2']:.4f}", "kg"],
         ["state-space matrix (x = [x_c, x_2, ẋ_c, ẋ_2])", "A",
-         f"<pre>{_matrix(model['A'])}</pre>", ""],
-        ["input matrix (U = Vm)", "B", f"<pre>{_matrix(model['B'])}</pre>", ""],
+         matrix_mathml(model['A']), ""],
+        ["input matrix (U = Vm)", "B", matrix_mathml(model['B']), ""],
         ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
         ["stability", "", model["stability"], ""],
         ["type of the system (Vm to x_2)", "", model["system_type"], ""],
@@ -238,9 +237,10 @@ def notes_text(results) -> str:
         "and in simulation alike.")
 
 
-def build(result, *, figures_dir: Path) -> Report:
+def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
     """Assemble the report of a linear lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir)
+    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
+                                   hide_truth=hide_truth)
     rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
     summary_table(ctx, STAGES, caption="Specifications met (lab sec. 5, +-20 mm square wave at "
                   "0.33 Hz)")
@@ -257,5 +257,5 @@ def build(result, *, figures_dir: Path) -> Report:
     design_section(ctx)
     tracking_section(ctx)
     disturbance_section(ctx)
-    method_notes(ctx, "7. Method notes", notes_text(ctx.results))
+    method_notes(ctx, "Method notes", notes_text(ctx.results))
     return ctx.report

@@ -149,6 +149,11 @@ class _Manifest:
 class OutputFolder:
     """The output folder of one lab run (see the module documentation).
 
+    The folder holds ``results.json``, ``report.html`` (and ``report.pdf`` with
+    ``options.pdf``), ``figures/`` (PNG and SVG of each figure), and ``data/``: each
+    run as CSV and QUARC-style MAT, and ``data/runs.json`` with each run's provenance
+    (what :func:`flexlab.report.rebuild.rebuild_report` needs besides the data).
+
     Parameters
     ----------
     path : path-like
@@ -396,11 +401,14 @@ class OutputFolder:
         self._write_marker()
         return self.path / "report.html"
 
-    def write_lab_result(self, result) -> dict[str, Path]:
-        """Write a finished ``LabResult``: results.json, the stages not written yet, report.
+    def write_lab_result(self, result, *, options=None) -> dict[str, Path]:
+        """Write a finished ``LabResult``: results.json, the stages not written yet, the
+        runs' provenance (``data/runs.json``), the report (and ``report.pdf``).
 
         ``results.json`` (small) goes first, so that a disk filling up while the data are
         written still leaves the results, with ``output_failures`` naming what is missing.
+        ``options`` (:class:`~flexlab.report.meta.ReportOptions`) bring the title block,
+        ``hide_truth`` and ``pdf``.
         """
         from flexlab.report.lab_report import build_report
 
@@ -408,14 +416,45 @@ class OutputFolder:
         for name, run in result.runs.items():
             if name not in self._manifest.stages:
                 self.stage_written(name, run)
-        self.write_report(lambda figures: build_report(result, figures_dir=figures).to_html())
+        self.write_provenance(result.runs)
+        self.write_report(lambda figures: build_report(result, figures_dir=figures,
+                                                       options=options).to_html())
+        if options is not None and options.pdf:
+            self.write_pdf()
         return self.paths
+
+    def write_provenance(self, runs) -> Path:
+        """``data/runs.json``: every run's provenance (what a report rebuild needs)."""
+        from flexlab.runs import json_default
+
+        self._begin()
+        data = self.path / "data"
+        self._mkdir(data)
+        text = json.dumps({n: r.meta for n, r in runs.items()}, indent=1,
+                          default=json_default) + "\n"
+        target = data / "runs.json"
+        self._write("data/runs.json", lambda: atomic_write(target, lambda f: f.write(text)))
+        self._write_marker()
+        return target
+
+    def write_pdf(self) -> Path:
+        """``report.pdf`` from the ``report.html`` written (print CSS, WeasyPrint)."""
+        from flexlab.report.pdf import write_pdf
+
+        page = (self.path / "report.html").read_text(encoding="utf-8")
+        target = self.path / "report.pdf"
+        self._write("report.pdf", lambda: write_pdf(page, target))
+        self._write_marker()
+        return target
 
     @property
     def paths(self) -> dict[str, Path]:
-        """Where ``results``, ``report``, ``figures`` and ``data`` are."""
-        return {"results": self.path / "results.json", "report": self.path / "report.html",
-                "figures": self.path / "figures", "data": self.path / "data"}
+        """Where ``results``, ``report``, ``figures`` and ``data`` are (and ``pdf``)."""
+        paths = {"results": self.path / "results.json", "report": self.path / "report.html",
+                 "figures": self.path / "figures", "data": self.path / "data"}
+        if (self.path / "report.pdf").is_file():
+            paths["pdf"] = self.path / "report.pdf"
+        return paths
 
     @property
     def stages(self) -> tuple[str, ...]:
@@ -565,15 +604,15 @@ def check_output_folder(out: str | os.PathLike) -> OutputPlan:
     return OutputFolder(out).check()
 
 
-def write_lab_outputs(result, out_dir: str | os.PathLike) -> dict[str, Path]:
+def write_lab_outputs(result, out_dir: str | os.PathLike, *, options=None) -> dict[str, Path]:
     """Write a finished lab result into ``out_dir`` (check, lock, write, commit).
 
     Returns
     -------
     dict
-        Paths of ``results``, ``report``, ``figures`` and ``data``.
+        Paths of ``results``, ``report``, ``figures`` and ``data`` (and ``pdf``).
     """
     folder = OutputFolder(out_dir, lab=result.lab.id)
     folder.check()
     with folder:
-        return folder.write_lab_result(result)
+        return folder.write_lab_result(result, options=options)

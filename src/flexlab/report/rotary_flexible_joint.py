@@ -23,7 +23,7 @@ from flexlab.report.sections import (
     tracking_figures,
     validation_section,
 )
-from flexlab.report.text import matrix_text as _matrix
+from flexlab.report.text import matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.text import table_value as _num
 from flexlab.units import DEG_PER_RAD
@@ -118,7 +118,7 @@ def model_section(ctx: ReportContext) -> None:
     rep.table(["description", "symbol", "value", "unit"], [
         ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
         ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        *[["state-space matrix", k, f"<pre>{_matrix(model[k])}</pre>", ""] for k in "ABCD"],
+        *[["state-space matrix", k, matrix_mathml(model[k]), ""] for k in "ABCD"],
         ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
     ], caption="Workbook Table 1: modelling results", raw_cells=True)
     rep.paragraph(f"The open-loop system is {model['stability']}; the controllability matrix has "
@@ -142,11 +142,11 @@ def placement_section(ctx: ReportContext) -> None:
         ["desired poles", "DP", _poles(d["desired_poles"])],
         ["desired characteristic polynomial", "", _polynomial(d["characteristic_polynomial"])],
         ["open-loop characteristic polynomial", "", _polynomial(d["open_loop_polynomial"])],
-        ["controllability matrix", "T", f"<pre>{_matrix(d['T'])}</pre>"],
-        ["companion matrices", "Ā", f"<pre>{_matrix(d['A_companion'])}</pre>"],
-        ["", "B̄", f"<pre>{_matrix(np.reshape(d['B_companion'], (-1, 1)))}</pre>"],
-        ["companion controllability matrix", "Tc", f"<pre>{_matrix(d['Tc'])}</pre>"],
-        ["transformation matrix", "W", f"<pre>{_matrix(d['W'])}</pre>"],
+        ["controllability matrix", "T", matrix_mathml(d['T'])],
+        ["companion matrices", "Ā", matrix_mathml(d['A_companion'])],
+        ["", "B̄", matrix_mathml(np.reshape(d['B_companion'], (-1, 1)))],
+        ["companion controllability matrix", "Tc", matrix_mathml(d['Tc'])],
+        ["transformation matrix", "W", matrix_mathml(d['W'])],
         ["companion gain", "Kc", f"[{', '.join(f'{v:.5g}' for v in d['Kc'])}]"],
         ["control gain", "K", f"[{', '.join(f'{v:.5g}' for v in d['K'])}]"],
         ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"])],
@@ -189,7 +189,7 @@ def _table2(ctx: ReportContext) -> None:
           ["desired poles", "DP", _poles(d["desired_poles"]), "rad/s"],
           ["companion gain", "Kc", f"[{', '.join(f'{v:.4g}' for v in d['Kc'])}]", ""],
           ["<b>Control design</b>", "", "", ""],
-          ["transformation matrix", "W", f"<pre>{_matrix(d['W'])}</pre>", ""],
+          ["transformation matrix", "W", matrix_mathml(d['W']), ""],
           ["control gain", "K", f"[{', '.join(f'{v:.4g}' for v in d['K'])}]", ""],
           ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"]), "rad/s"]]
     for title, st in (("Simulation", "simulation"),
@@ -227,9 +227,10 @@ def velocity_section(ctx: ReportContext) -> None:
                          "to the motor voltage.", css_class="note")
 
 
-def build(result, *, figures_dir: Path) -> Report:
+def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
     """Assemble the report of a joint lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir)
+    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
+                                   hide_truth=hide_truth)
     true = ctx.results["rig"].get("true_parameters", {})
     used = ctx.results["parameters"]["used"]
     rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "

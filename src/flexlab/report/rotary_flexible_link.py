@@ -19,7 +19,7 @@ from flexlab.report.sections import (
     tracking_figures,
     validation_section,
 )
-from flexlab.report.text import matrix_text, poles_text
+from flexlab.report.text import matrix_mathml, poles_text
 from flexlab.report.text import table_value as _num
 
 #: The tracking stages of the rotary labs and their titles.
@@ -82,7 +82,7 @@ def model_section(ctx: ReportContext) -> None:
     t1 = ctx.report.table(["description", "symbol", "value", "unit"], [
         ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
         ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        *[["state-space matrix", k, f"<pre>{matrix_text(model[k])}</pre>", ""] for k in "ABCD"],
+        *[["state-space matrix", k, matrix_mathml(model[k]), ""] for k in "ABCD"],
         ["open-loop poles", "OL", poles_text(model["open_loop_poles"]), "rad/s"],
     ], caption="Workbook Table 1: modelling results", raw_cells=True)
     ctx.report.paragraph(
@@ -224,9 +224,10 @@ def notes_text(results) -> str:
         "differentiated by the θ̇ filter.")
 
 
-def build(result, *, figures_dir: Path) -> Report:
+def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
     """Assemble the report of a link lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir)
+    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
+                                   hide_truth=hide_truth)
     rig_note(ctx, "All angles are shown in degrees; computations use radians.")
     summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook sec. 3.1)")
     parameters_table(ctx, heading="1. Parameters", notes=(SOURCES,))
@@ -240,6 +241,6 @@ def build(result, *, figures_dir: Path) -> Report:
         "degree, as a real gauge module has before its offset is trimmed).")
     design_section(ctx)
     tracking_section(ctx)
-    method_notes(ctx, "7. Method notes", notes_text(ctx.results))
-    add_sections(ctx, first_section=8)  # the vibration analysis of lab 003 (sections 8-12)
+    method_notes(ctx, "Method notes", notes_text(ctx.results))
+    add_sections(ctx, first_section=7)  # the vibration analysis of lab 003 (sections 7-11)
     return ctx.report

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flexlab.plotting.figures import save_png, validation_figure
+from flexlab.plotting.figures import validation_figure
+from flexlab.plotting.render import render_figure
 from flexlab.report.html import Report, pass_fail
 from flexlab.report.text import fixed, table_value, with_numbers
 from flexlab.runs import Run
@@ -47,22 +48,37 @@ class ReportContext:
     runs: Mapping[str, Run]
     figures_dir: Path
     result: Any = None
+    renderer: Any = None
 
     @classmethod
-    def for_result(cls, result, figures_dir: Path) -> ReportContext:
+    def for_result(cls, result, figures_dir: Path, *, renderer=None,
+                   hide_truth: bool = False) -> ReportContext:
         """The context of a lab ``result``'s report, titled after its lab.
 
         The results are those written to results.json with the non-finite numbers as
-        floats again (``inf``, ``nan``), so that every number formats.
+        floats again (``inf``, ``nan``), so that every number formats.  With
+        ``hide_truth`` the twin's true parameters and every truth-tagged value are
+        removed from the results and the runs' provenance the sections see
+        (:mod:`flexlab.report.truth`); results.json keeps them.
         """
-        return cls(Report(f"{result.lab.title} lab report"), with_numbers(result.results),
-                   result.runs, Path(figures_dir), result)
+        from flexlab.report.truth import redact
+
+        results, runs = with_numbers(result.results), result.runs
+        if hide_truth:
+            results = redact(results)
+            runs = {name: Run(run.time, run.signals, redact(run.meta))
+                    for name, run in runs.items()}
+        return cls(Report(f"{result.lab.title} lab report", hide_truth=hide_truth), results,
+                   runs, Path(figures_dir), result, renderer)
 
     def figure(self, name: str, figure, *, caption: str, alt: str) -> int:
-        """Write ``figure`` as ``fig<N>_<name>.png``, embed it; returns its number ``N``."""
+        """Draw ``figure`` as ``fig<N>_<name>`` (PNG at 200 dpi and SVG in the figures
+        folder), embed it; returns its number ``N``."""
         number = self.report.next_figure
-        png = save_png(figure, self.figures_dir / f"fig{number}_{name}.png")
-        return self.report.figure(png, caption=caption, alt=alt)
+        file_name = f"fig{number}_{name}"
+        drawn = (self.renderer.submit(figure, name=file_name) if self.renderer is not None
+                 else render_figure(figure, name=file_name, folder=self.figures_dir))
+        return self.report.figure(drawn, caption=caption, alt=alt)
 
 
 def rig_note(ctx: ReportContext, units_text: str) -> None:
@@ -156,6 +172,6 @@ def spec_check_table(ctx: ReportContext, stages: Mapping[str, str]) -> int:
 
 
 def method_notes(ctx: ReportContext, heading: str, text: str) -> None:
-    """How the numbers were measured, as a note."""
-    ctx.report.heading(heading)
+    """How the numbers were measured: a note in the appendix."""
+    ctx.report.heading(heading, appendix=True)
     ctx.report.paragraph(text, css_class="note")

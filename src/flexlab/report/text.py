@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from flexlab.report.mathml import latex_to_mathml, matrix_latex
+
 _NON_FINITE = {"inf": float("inf"), "-inf": float("-inf"), "nan": float("nan")}
 
 
@@ -50,6 +52,17 @@ def matrix_text(m) -> str:
     """A matrix as aligned rows in brackets (for a ``<pre>`` block)."""
     rows = np.atleast_2d(np.asarray(m, dtype=float))
     return "\n".join("[" + "  ".join(f"{v:10.4g}" for v in row) + "]" for row in rows)
+
+
+def matrix_mathml(m, *, digits: int = 4) -> str:
+    """A matrix as MathML (a bracketed table), for a raw table cell or paragraph.
+
+    Examples
+    --------
+    >>> matrix_mathml([[1, 0], [0, 1]]).count("<mtr>")
+    2
+    """
+    return latex_to_mathml(matrix_latex(m, digits=digits))
 
 
 def poles_text(pairs) -> str:
