@@ -171,7 +171,8 @@ def test_report_failure_keeps_the_data_and_names_it(tmp_path, monkeypatch):
     assert saved["output_failures"] == [{"what": "report",
                                          "error": "RuntimeError: figure backend exploded"}]
     assert saved["identification"] == result.results["identification"]
-    assert {p.stem for p in (out / "data").iterdir()} == set(result.runs)
+    assert {p.stem for p in (out / "data").glob("*.csv")} == set(result.runs)
+    assert (out / "data" / "runs.json").is_file()  # the provenance a rebuild needs
     assert not (out / "report.html").exists()
     marker = json.loads((out / ".flexlab-output").read_text())
     assert marker["state"] == "failed" and marker["failures"][0]["what"] == "report"

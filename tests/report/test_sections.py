@@ -134,5 +134,6 @@ def test_validation_section_tabulates_each_input_and_embeds_two_figures(tmp_path
     assert t["rows"] == [["step", "55.3", "83.1"], ["pulse", "65.2", "nan"]]
     assert "Fit: θ 55.3 %, α 83.1 %" in html and "Fit: θ 65.2 %, α nan %" in html
     assert "(Figures 1-2): friction; modes." in html
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1_validation_step.png",
-                                                          "fig2_validation_pulse.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fig1_validation_step.png", "fig1_validation_step.svg", "fig2_validation_pulse.png",
+        "fig2_validation_pulse.svg"]

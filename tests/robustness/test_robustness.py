@@ -102,7 +102,7 @@ def test_gain_from_results_and_the_report(study, tmp_path):
     with pytest.raises(DataError, match="not a lab's results.json"):
         gain_from_results(tmp_path / "bad.json")
     html = write_robustness_report(study, tmp_path / "out" / "robustness.html").read_text()
-    assert html.count("<figure>") == 4 and "Twin seeds 20 to 25" in html
+    assert html.count("<figure ") == 4 and "Twin seeds 20 to 25" in html
     d = study.to_dict()
     assert d["runs"] == 6 and d["elapsed_s"] > 0
     assert d["worst_cases"][0]["twin_seed"] in range(20, 26)
