@@ -60,17 +60,20 @@ def test_two_peaks_bad_input(capsys, argv, message):
 
 def test_design_log_appends_rows_under_one_header(capsys, tmp_path):
     log = tmp_path / "tuning.csv"
-    for q in ("1000,100000,0,0", "1000,30000,0,0"):
+    for q in ("30000,10000,0,300", "1000,100000,0,0"):
         code, out, _ = run_cli(capsys, "design", "lqr", "--lab", LAB, "--q", q, "--r", "1",
                                "--log", str(log))
         assert code == 0 and f"logged to {log}" in out
     rows = list(csv.DictReader(log.open()))
     assert log.read_text().count("time_utc") == 1 and len(rows) == 2
-    assert rows[0]["q"] == "1000;100000;0;0" and rows[1]["q"] == "1000;30000;0;0"
+    assert rows[0]["q"] == "30000;10000;0;300" and rows[1]["q"] == "1000;100000;0;0"
     assert len(rows[0]["K"].split(";")) == 4
-    for row in rows:
-        assert float(row["settling_time_s"]) < 0.6 and row["all_specs_pass"] == "true"
-        assert float(row["max_abs_voltage_V"]) < 10
+    assert float(rows[0]["settling_time_s"]) < 0.6 and rows[0]["all_specs_pass"] == "true"
+    assert float(rows[0]["max_abs_voltage_V"]) < 10
+    # the 40 mm edge of the workbook's square wave (no rate limiter) asks (K1 + K2) * 40 mm:
+    # these weights give K1 + K2 = 318 V/m, a 12.7 V demand
+    assert float(rows[1]["max_abs_voltage_V"]) == pytest.approx(12.71, abs=0.02)
+    assert rows[1]["all_specs_pass"] == "false"
 
 
 def test_design_log_without_a_simulation_hook_and_a_foreign_log(capsys, tmp_path):
@@ -82,3 +85,11 @@ def test_design_log_without_a_simulation_hook_and_a_foreign_log(capsys, tmp_path
     code, _, err = run_cli(capsys, "design", "lqr", "--lab", LAB, "--q", "1000,100000,0,0",
                            "--r", "1", "--log", str(log))
     assert code == 2 and "give another --log file for this lab" in err
+
+
+def test_run_integrator_option_is_refused_by_a_lab_without_an_lqi(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "run", "rotary-flexible-link", "--out",
+                             str(tmp_path / "o"), "--integrator", "delayed")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "rotary-flexible-link takes no --integrator" in err
+    assert not (tmp_path / "o").exists()

@@ -96,8 +96,9 @@ def test_the_cart_lqi_runs_the_labs_own_controller_in_the_loop():
     setup = config.tracking_setup()
     ref = _reference(lab.id, feedback(d.lqi.gain, config, sample_time_s=DT, max_voltage_V=10.0,
                                       setpoint=setup.setpoint_samples(DT),
-                                      integral_gain=d.lqi.Ki, reset_on_setpoint_change=True))
-    assert got.run.meta["simulation_path"] == "Python loop"
+                                      integral_gain=d.lqi.Ki))
+    # the workbook's plain integrator is linear: the experiment loop runs it compiled
+    assert got.run.meta["simulation_path"] == COMPILED_LOOP
     _same(got, ref, tol=0)
     # the cart's run carries the derived spring deflection
     np.testing.assert_array_equal(got.run["dx"], got.run["x_2"] - got.run["x_c"])

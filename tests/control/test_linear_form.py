@@ -86,17 +86,17 @@ def test_plain_integral_state_feedback_form_reproduces_step(ki):
 def test_integral_form_is_none_for_the_nonlinear_options():
     kw = {"sample_time_s": DT, "setpoint": np.where(np.arange(N) < 200, 0.0, 0.02)}
     gain = [900.0, 2500.0, 30.0, 5.0]
-    assert IntegralStateFeedback(gain, integral_gain=10.0, **kw).linear_form(N) is None
-    assert IntegralStateFeedback(gain, integral_band=1e-3, max_voltage_V=None,
+    # the workbook's plain integrator is linear, the named options are not
+    assert IntegralStateFeedback(gain, integral_gain=10.0, **kw).linear_form(N) is not None
+    assert IntegralStateFeedback(gain, integral_gain=10.0, anti_windup=True,
                                  **kw).linear_form(N) is None
-    assert IntegralStateFeedback(gain, integral_error_limit=1e-3, max_voltage_V=None,
+    assert IntegralStateFeedback(gain, integral_gain=10.0, integrator="conditional",
+                                 integral_band=1e-3, **kw).linear_form(N) is None
+    assert IntegralStateFeedback(gain, integral_gain=10.0, integrator="conditional",
+                                 integral_band=1e-3, reset_on_setpoint_change=True,
                                  **kw).linear_form(N) is None
-    assert IntegralStateFeedback(gain, reset_on_setpoint_change=True,
-                                 **kw).linear_form(N) is None
-    # a reset that never fires (constant setpoint) and Ki = 0 (no windup): linear
-    steady = IntegralStateFeedback(gain, reset_on_setpoint_change=True, sample_time_s=DT,
-                                   setpoint=np.zeros(N))
-    assert steady.linear_form(N) is not None
+    assert IntegralStateFeedback(gain, integral_gain=10.0, integrator="delayed",
+                                 integral_delay_s=0.1, **kw).linear_form(N) is None
 
 
 def test_pd_tracker_is_the_sweep_tracker_and_its_form_matches():

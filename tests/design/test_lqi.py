@@ -84,3 +84,34 @@ def test_gains_against_an_augmentation_written_out_by_hand(model):
     d = lqi(model, Q=Q5, R=0.5)
     np.testing.assert_allclose(d.gain, K_ref[0, :4], rtol=1e-7)
     assert d.Ki == pytest.approx(K_ref[0, 4], rel=1e-7)
+
+
+def _step_area(model, K, Ki, n=8000, dt=1e-3, step=0.04):
+    """Net error area sum(x_d - x_2) dt of one step from rest, on the exact ZOH model."""
+    from flexlab.rigs.loop import run_experiment
+    from flexlab.rigs.model_rig import LinearModelRig
+
+    c = IntegralStateFeedback(K, integral_gain=Ki, setpoint=np.full(n, step), sample_time_s=dt)
+    run = run_experiment(LinearModelRig(model, lab="linear-flexible-joint", sample_time_s=dt,
+                                        max_voltage_V=1e9), c, duration_s=n * dt)
+    return float(np.sum(run["x_d"] - run["x_2"]) * dt), run
+
+
+def test_a_plain_integrator_leaves_zero_net_error_area_so_it_must_overshoot(model):
+    # x_ref = [x_d, x_d, 0, 0] and a type-1 plant: at rest u = 0 whatever the level, so the
+    # integral ends where it began and the error area of a step is exactly zero; the
+    # area of the rise comes back as overshoot.
+    d = lqi(model, Q=np.diag([1e3, 1e4, 0, 100, 1e5]), R=1.0)
+    area_lqi, run = _step_area(model, d.gain, d.Ki)
+    area_lqr, _ = _step_area(model, d.gain, 0.0)
+    # the LQR's area by hand: step * mean delay, tau = -G'(0)/G(0) of x_d -> x_2 in closed loop
+    Acl = model.A - model.B @ d.K
+    Br = model.B[:, 0] * (d.gain[0] + d.gain[1])
+    c2 = np.array([0.0, 1.0, 0.0, 0.0])
+    g0 = -c2 @ np.linalg.solve(Acl, Br)
+    g1 = -c2 @ np.linalg.solve(Acl, np.linalg.solve(Acl, Br))
+    assert g0 == pytest.approx(1.0, rel=1e-9)
+    assert area_lqr == pytest.approx(-0.04 * g1 / g0, rel=0.02)  # tau = C A^-2 B / G(0)
+    assert area_lqr > 2e-3 and abs(area_lqi) < 1e-6 * area_lqr / 1e-3
+    overshoot = float(np.max(run["x_2"]) - 0.04)
+    assert overshoot > 0.0

@@ -47,20 +47,45 @@ def test_identified_stiffness_within_5_percent_and_used(lab_run):
     assert again.stiffness_N_per_m == pytest.approx(ident["stiffness_N_per_m"], rel=1e-12)
 
 
-def test_lqr_leaves_a_friction_error_and_lqi_meets_every_spec(lab_run):
-    _, r = lab_run
+def test_lqr_leaves_a_friction_error_and_the_workbooks_lqi_overshoots(lab_run):
+    out, r = lab_run
     count_mm = r["lqi_rig"]["specs"]["steady_state_error"]["limit"]
     assert count_mm == pytest.approx(22.7485e-3)
-    assert r["summary"]["simulation"] and r["summary"]["lqi_simulation"]
+    assert r["summary"]["simulation"]
     lqr = r["lqr_rig"]
-    assert abs(lqr["steady_state_error_mm"]) > 2 * count_mm
+    assert abs(lqr["steady_state_error_mm"]) > count_mm
     assert not lqr["specs"]["steady_state_error"]["pass"]
     assert all(v["pass"] for k, v in lqr["specs"].items() if k != "steady_state_error")
-    lqi = r["lqi_rig"]
-    assert lqi["all_specs_pass"]
-    assert abs(lqi["steady_state_error_mm"]) < count_mm
-    assert lqi["overshoot_percent"] <= 10 and lqi["settling_time_s"] <= 0.6
-    assert lqi["max_abs_voltage_V"] < 10
+    # the workbook's plain integrator: the error area of every step is zero, so the rise
+    # comes back as overshoot (no input within 10 V does better than 31.7 %); the
+    # friction error is gone and the demand stays below 10 V
+    lqi, design = r["lqi_rig"], r["lqi_design"]
+    assert design["integrator"] == "plain" and design["workbook_integrator"]
+    assert design["deviation"] is None and design["anti_windup"] == "none"
+    assert lqi["controller"]["integrator"] == "plain" and lqi["controller"]["held_samples"] == 0
+    assert abs(lqi["steady_state_error_mm"]) < count_mm and lqi["max_abs_voltage_V"] < 10
+    assert lqi["overshoot_percent"] > 31.7 and not lqi["all_specs_pass"]
+    # the workbook's setpoint: no rate limiter, each 40 mm edge in one sample
+    assert r["config"]["rate_limit_mm_s"] is None and r["config"]["free_oscillation_s"] == 8.0
+    rows = np.genfromtxt(out / "data" / "lqi_rig.csv", delimiter=",", names=True)
+    jumps = np.abs(np.diff(rows["x_d_m"]))
+    assert np.count_nonzero(jumps) == 3 and np.allclose(jumps[jumps > 0], 0.04)
+
+
+def test_a_named_integrator_is_recorded_as_a_deviation():
+    from flexlab.labs.linear_flexible_joint import LabConfig, run_lab
+
+    r = run_lab(config=LabConfig(integrator="delayed", tracking_duration_s=3.04,
+                                 disturbance_duration_s=1.0)).results
+    d = r["lqi_design"]
+    assert d["integrator"] == "delayed" and not d["workbook_integrator"]
+    assert d["integral_delay_s"] == 0.65 and "named option" in d["deviation"]
+    c = r["lqi_rig"]["controller"]
+    assert c["integrator"] == "delayed" and c["integral_restarts"] == 2
+    # 650 samples held after the start and after each of the two edges (the last level is
+    # cut short by the end of the record: 3.04 s)
+    assert c["held_samples"] == 650 + 650 + (3040 - 3031)
+    assert r["lqi_rig"]["overshoot_percent"] < 10
 
 
 def test_disturbance_rejection_reported_for_both(lab_run):

@@ -46,7 +46,7 @@ def test_the_carts_inactive_knobs_are_disabled():
     page.choices["integral"].value = "none (LQR)"
     assert page.controls["q5"].slider.disabled and page.controls["ki"].entry.disabled
     assert not page.controls["q1"].slider.disabled
-    assert not page.live  # the cart runs on the Python loop: sliders act on release
+    assert page.live  # the workbook's plain LQI is linear: the compiled loop runs it live
 
 
 def test_a_preset_sets_every_knob():

@@ -76,7 +76,9 @@ def test_the_carts_integral_actions():
     space = lab.design_space()
     model = lab.linear_model(params)
     d = space.make(params)  # the lab's default LQI
-    ref = lqi(model, Q=np.diag([1e4, 1e6, 0, 1e3, 1e8]), R=0.5, output="x_2")
+    from flexlab.labs.linear_flexible_joint import DEFAULT_LQI_Q, DEFAULT_LQI_R
+
+    ref = lqi(model, Q=np.diag(DEFAULT_LQI_Q), R=DEFAULT_LQI_R, output="x_2")
     np.testing.assert_allclose(d.gain, ref.gain, rtol=1e-12)
     assert d.controller["integral_gain"] == pytest.approx(ref.Ki, rel=1e-12)
     # the hand-set Ki: the augmented loop of lqi() with the LQI's own K and Ki has the

@@ -19,6 +19,7 @@ _DESIGN_OPTIONS = (
     ("--wn", "wn", lambda t: _one_number(t, "--wn")),
     ("--extra-poles", "extra_poles", lambda t: tuple(p.real for p in
                                                      parse_poles(t, "--extra-poles"))),
+    ("--integrator", "integrator", str),
 )
 
 
@@ -45,6 +46,9 @@ def _design_options(args, lab) -> dict[str, Any]:
             hint = ("try other poles with --poles or --zeta/--wn/--extra-poles"
                     if "poles" in fields else "set its LQR weights with --q and --r")
             raise DesignError(f"{lab.id} takes no {flag}: it designs its gain by "
+                              f"{lab.design_method}, with no integrator option ({hint})"
+                              if name == "integrator" else
+                              f"{lab.id} takes no {flag}: it designs its gain by "
                               f"{lab.design_method} ({hint})")
         options[name] = parse(text)
     return options
@@ -121,6 +125,9 @@ def add_parsers(sub) -> None:
     sp.add_argument("--zeta", help="damping ratio of the dominant pair (pole-placement labs)")
     sp.add_argument("--wn", help="natural frequency of the dominant pair, rad/s")
     sp.add_argument("--extra-poles", dest="extra_poles", help="the other poles, e.g. -30,-40")
+    sp.add_argument("--integrator", choices=("plain", "conditional", "delayed"),
+                    help="the LQI's integrator (labs with an LQI stage): plain, the "
+                    "workbook's (default); conditional and delayed are named deviations")
     sp.add_argument("--band", type=float, default=None, metavar="PERCENT",
                     help="settling band in percent of the step (default: the lab's, 2 for the "
                     "link, 4 for the joint, 5 for the cart)")

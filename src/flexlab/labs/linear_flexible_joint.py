@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.specs import Spec
-from flexlab.control.integral import IntegralStateFeedback
+from flexlab.control.integral import INTEGRATORS, IntegralStateFeedback
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.design.lqi import lqi
 from flexlab.design.lqr import diagonal_weights, lqr
@@ -58,14 +58,25 @@ SPECS = (
     Spec("voltage", "Maximum motor voltage (no saturation)", "max_abs_voltage_V", 10.0, "V"),
 )
 
-#: Default LQR weights on [x_c, x_2, x_c_dot, x_2_dot] and on Vm (sec. 7.3), and the LQI
-#: weights on [x_c, x_2, x_c_dot, x_2_dot, integral of the x_2 error] and Vm, retuned with
-#: the integrator as the lab's step 16 asks.  Found by simulating candidates on the model and
-#: checking them on twins of several seeds (docs/labs/linear-flexible-joint.md).
-DEFAULT_Q = (1e3, 1e5, 0.0, 0.0)
+#: Default LQR weights on [x_c, x_2, x_c_dot, x_2_dot] and on Vm (sec. 7.3), tuned on the
+#: twin at the workbook's setpoint (a plain +-20 mm square wave, no rate limiter): the demand
+#: at each 40 mm edge is (K1 + K2) * 40 mm, so K1 + K2 stays below 250 V/m.
+DEFAULT_Q = (3e4, 1e4, 0.0, 300.0)
 DEFAULT_R = 1.0
-DEFAULT_LQI_Q = (1e4, 1e6, 0.0, 1e3, 1e8)
-DEFAULT_LQI_R = 0.5
+#: The LQI's integrators (flexlab.control.integral.INTEGRATORS) and, for each, the weights on
+#: [x_c, x_2, x_c_dot, x_2_dot, integral of the x_2 error], the input weight and its own
+#: settings.  "plain" (the workbook's, lab 004 in-lab steps 11-13) is the default; the
+#: others are named options (docs/labs/linear-flexible-joint.md says why and what they change).
+DEFAULT_LQI = {
+    "plain": {"q": (7435.8, 2474.8, 1.3468, 170.75, 3.3866e5), "r": 1.0},
+    "conditional": {"q": (4.367, 177.6, 0.2427, 811.5, 3.4253e5), "r": 1.0,
+                    "integral_band_mm": 1.0, "reset_on_setpoint_change": True},
+    "delayed": {"q": (0.4531, 308.35, 0.3491, 925.48, 3.4246e5), "r": 1.0,
+                "integral_delay_s": 0.65},
+}
+#: The LQI weights of the default (plain) integrator.
+DEFAULT_LQI_Q = DEFAULT_LQI["plain"]["q"]
+DEFAULT_LQI_R = DEFAULT_LQI["plain"]["r"]
 
 LQR_LAW = "u = K (x_ref - x), x_ref = [x_d, x_d, 0, 0]"
 #: The states the load cart's setpoint enters: x_ref = [x_d, x_d, 0, 0].
@@ -99,20 +110,28 @@ class LinearFlexibleJointConfig(base.LabConfig):
     lqi_q, lqi_r : tuple, float, optional
         LQI weights ``q1..q5`` (the fifth on the integral of the load-cart error) and its
         input weight (default :data:`DEFAULT_LQI_Q`, :data:`DEFAULT_LQI_R`).
-    amplitude_mm, frequency_Hz, rate_limit_mm_s : float
-        The square-wave setpoint of the load cart.  The rate limit (like the rotary lab's)
-        keeps the demand below 10 V with gains stiff enough to beat the cart's friction.
+    amplitude_mm, frequency_Hz : float
+        The square-wave setpoint of the load cart (lab 004 in-lab step 2: 20 mm, 0.33 Hz).
+    rate_limit_mm_s : float or None
+        A rate limit on the setpoint; ``None`` (the default, as the workbook's setpoint
+        steps in one sample); any value is a deviation the results record.
     tracking_duration_s : float
         Length of each tracking run (two periods).
     settling_band : float
         Settling band fraction (the lab: 5 %).
-    integral_band_mm : float
-        The integrator runs only while the load-cart error is inside this band
-        (conditional integration; with the amplifier anti-windup).
+    integrator : {"plain", "conditional", "delayed"}
+        The LQI's integrator (:data:`flexlab.control.integral.INTEGRATORS`); ``"plain"``
+        (the default) is the workbook's, the others are named deviations.
+    integral_band_mm, integral_delay_s : float, optional
+        The band of the ``"conditional"`` integrator and the delay of the ``"delayed"``
+        one (default: :data:`DEFAULT_LQI`); refused with any other integrator.
+    anti_windup : bool
+        Hold the integral while the demand is beyond 10 V (a named deviation).
     derivative_cutoff_rad_s : tuple of float
         Velocity filter bandwidths of x_c and x_2.
     free_oscillation_s, compression_mm : float
-        Length of the free-response record and the initial spring compression.
+        Length of the free-response record (lab 004 in-lab 7.2 step 3: "a minimum of 8
+        seconds") and the initial spring compression.
     disturbance_N, disturbance_width_s, disturbance_duration_s : float
         The force pulse on the load cart and the length of the disturbance runs.
     """
@@ -123,12 +142,15 @@ class LinearFlexibleJointConfig(base.LabConfig):
     lqi_r: float | None = None
     amplitude_mm: float = 20.0
     frequency_Hz: float = 0.33
-    rate_limit_mm_s: float = 200.0
+    rate_limit_mm_s: float | None = None
     tracking_duration_s: float = 6.06
     settling_band: float = 0.05
-    integral_band_mm: float = 0.25
+    integrator: str = "plain"
+    integral_band_mm: float | None = None
+    integral_delay_s: float | None = None
+    anti_windup: bool = False
     derivative_cutoff_rad_s: tuple[float, float] = (2 * np.pi * 50.0, 2 * np.pi * 50.0)
-    free_oscillation_s: float = 5.0
+    free_oscillation_s: float = 8.0
     compression_mm: float = 25.0
     disturbance_N: float = 2.0
     disturbance_width_s: float = 0.3
@@ -136,8 +158,9 @@ class LinearFlexibleJointConfig(base.LabConfig):
 
     def setpoint(self) -> SquareWave:
         """The load-cart setpoint (m)."""
+        rate = None if self.rate_limit_mm_s is None else self.rate_limit_mm_s / 1e3
         return SquareWave(amplitude=self.amplitude_mm / 1e3, frequency_Hz=self.frequency_Hz,
-                          rate_limit_per_s=self.rate_limit_mm_s / 1e3)
+                          rate_limit_per_s=rate)
 
     def tracking_setup(self) -> TrackingSetup:
         """The load cart's square-wave tracking experiment with the lab's specs and limits."""
@@ -154,10 +177,42 @@ class LinearFlexibleJointConfig(base.LabConfig):
         return tuple(float(v) for v in q), float(self.r if self.r is not None else DEFAULT_R)
 
     def lqi_weights(self) -> tuple[tuple[float, ...], float]:
-        """The LQI weights ``(q1..q5, r)`` after the user's choices."""
-        q = tuple(self.lqi_q) if self.lqi_q is not None else DEFAULT_LQI_Q
+        """The LQI weights ``(q1..q5, r)`` after the user's choices (default: the integrator's)."""
+        preset = DEFAULT_LQI.get(self.integrator, DEFAULT_LQI["plain"])
+        q = tuple(self.lqi_q) if self.lqi_q is not None else preset["q"]
         return tuple(float(v) for v in q), float(self.lqi_r if self.lqi_r is not None
-                                                 else DEFAULT_LQI_R)
+                                                 else preset["r"])
+
+    def integrator_options(self) -> dict[str, Any]:
+        """Keyword options of :class:`IntegralStateFeedback` for the LQI runs."""
+        preset = DEFAULT_LQI.get(self.integrator, {})
+        opts: dict[str, Any] = {"integrator": self.integrator, "anti_windup": self.anti_windup}
+        if self.integrator == "conditional":
+            band = self.integral_band_mm if self.integral_band_mm is not None else \
+                preset["integral_band_mm"]
+            opts.update(integral_band=band / 1e3,
+                        reset_on_setpoint_change=preset["reset_on_setpoint_change"])
+        if self.integrator == "delayed":
+            opts["integral_delay_s"] = (self.integral_delay_s if self.integral_delay_s
+                                        is not None else preset["integral_delay_s"])
+        return opts
+
+    def integrator_summary(self) -> dict[str, Any]:
+        """What results.json says about the LQI's integrator, and whether it is the
+        workbook's."""
+        opts = self.integrator_options()
+        workbook = self.integrator == "plain" and not self.anti_windup
+        band = opts.get("integral_band")
+        return {"integrator": self.integrator, "integrator_rule": INTEGRATORS[self.integrator],
+                "workbook_integrator": workbook,
+                "deviation": None if workbook else (
+                    f"named option: integrator {self.integrator!r}"
+                    + (" with anti-windup" if self.anti_windup else "")
+                    + "; the workbook's LQI integrates x_d - x_2 every sample"),
+                "integral_band_mm": None if band is None else band * 1e3,
+                "integral_delay_s": opts.get("integral_delay_s"),
+                "anti_windup": ("the integral is held while the demand is beyond 10 V and the "
+                                "error pushes further" if self.anti_windup else "none")}
 
 
 #: The name the lab's configuration had in flexlab 0.1.0.
@@ -173,6 +228,18 @@ def check_config(config: LinearFlexibleJointConfig) -> None:
     if not q5[4] > 0:
         raise DesignError(f"the LQI weight q5 on the integral of the load-cart error must be "
                           f"positive (it is what removes the steady-state error); got {q5[4]:g}")
+    if config.integrator not in INTEGRATORS:
+        raise DesignError(f"unknown integrator {config.integrator!r}; choose one of "
+                          f"{', '.join(INTEGRATORS)}")
+    for name, owner in (("integral_band_mm", "conditional"), ("integral_delay_s", "delayed")):
+        if getattr(config, name) is not None and config.integrator != owner:
+            raise DesignError(f"{name} is a setting of the {owner!r} integrator; the run uses "
+                              f"{config.integrator!r}")
+    try:
+        IntegralStateFeedback([1.0] * 4, integral_gain=1.0, setpoint=[0.0], sample_time_s=1e-3,
+                              **config.integrator_options())
+    except ValueError as exc:
+        raise DesignError(f"integrator options: {exc}") from None
 
 
 def real_rig_factory() -> Callable[[], Rig]:
@@ -205,18 +272,17 @@ def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: f
         raise DesignError("the linear flexible joint has no partial-state feedback stage")
     return feedback(gain, config or LinearFlexibleJointConfig(), sample_time_s=sample_time_s,
                     max_voltage_V=max_voltage_V, setpoint=setpoint,
-                    integral_gain=integral_gain, reset_on_setpoint_change=True)
+                    integral_gain=integral_gain)
 
 
 def feedback(gain, config: LinearFlexibleJointConfig, *, sample_time_s: float,
-             max_voltage_V: float, setpoint, integral_gain: float = 0.0,
-             reset_on_setpoint_change: bool = False) -> IntegralStateFeedback:
-    """The lab's runtime controller: LQR, or LQI with ``integral_gain``."""
+             max_voltage_V: float, setpoint, integral_gain: float = 0.0) -> IntegralStateFeedback:
+    """The lab's runtime controller: LQR, or LQI with ``integral_gain`` and the
+    configuration's integrator (the workbook's plain one by default)."""
     return IntegralStateFeedback(
         gain, integral_gain=integral_gain, setpoint=setpoint, sample_time_s=sample_time_s,
         derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, max_voltage_V=max_voltage_V,
-        integral_band=config.integral_band_mm / 1e3 if integral_gain else None,
-        reset_on_setpoint_change=reset_on_setpoint_change)
+        **(config.integrator_options() if integral_gain else {}))
 
 
 def default_design(params: ParameterSet) -> LabDesign:
@@ -241,7 +307,7 @@ def default_design(params: ParameterSet) -> LabDesign:
                      "x_d, 0, 0]",
                      controller={"positions": ("x_c", "x_2"), "velocity": "filtered derivative",
                                  "cutoff_rad_s": cut, "zero_at_start": (),
-                                 "integral_band_m": config.integral_band_mm / 1e3})
+                                 **config.integrator_summary()})
 
 
 def run_cart_tracking(name: str, rig: Rig, gain, config: LinearFlexibleJointConfig, *,
@@ -250,8 +316,7 @@ def run_cart_tracking(name: str, rig: Rig, gain, config: LinearFlexibleJointConf
     setup = config.tracking_setup()
     dt = rig.sample_time_s
     controller = feedback(gain, config, sample_time_s=dt, max_voltage_V=rig.max_voltage_V,
-                          setpoint=setup.setpoint_samples(dt), integral_gain=integral_gain,
-                          reset_on_setpoint_change=True)
+                          setpoint=setup.setpoint_samples(dt), integral_gain=integral_gain)
     return run_tracking(name, rig, controller, setup)
 
 
@@ -336,8 +401,10 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
     true = r["rig"].get("true_parameters", {})
     if "Ks" in true:
         line += f"; the twin's true Ks = {true['Ks']:.2f} N/m"
+    qi = r["lqi_design"]
     lines = [line, f"K = [{', '.join(f'{v:.4g}' for v in r['design']['K'])}], "
-             f"Ki = {r['lqi_design']['Ki']:.4g}"]
+             f"Ki = {qi['Ki']:.4g} ({qi['integrator']} integrator"
+             + ("" if qi["workbook_integrator"] else ", a named deviation") + ")"]
     lines += [stage_line(stage, r[stage], ("ess", "steady_state_error_mm", "mm", 4))
               for stage in ("simulation", "lqr_rig", "lqi_simulation", "lqi_rig")]
     for name in ("lqr", "lqi"):
@@ -421,9 +488,7 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
 
     model_details = {**plant.analysis(model), "force_per_volt_N_per_V": plant.force_gain(params),
                      "back_emf_damping_Ns_per_m": plant.back_emf_damping(params)}
-    lqi_details = {"integral_band_mm": config.integral_band_mm,
-                   "anti_windup": "the integral is held while |x_d - x_2| exceeds the band or "
-                                  "the demand is saturated and the error pushes further"}
+    lqi_details = config.integrator_summary()
     parts = {"identification": ident, "model": ModelPart(model, params, model_details),
              "design": DesignPart(design, LQR_LAW), "lqi_design": DesignPart(integral, LQI_LAW,
                                                                              lqi_details),
@@ -485,16 +550,14 @@ def design_space():
 
         def factory(setpoint, dt, vmax, with_integral):
             return feedback(k, config, sample_time_s=dt, max_voltage_V=vmax, setpoint=setpoint,
-                            integral_gain=ki if with_integral else 0.0,
-                            reset_on_setpoint_change=True)
+                            integral_gain=ki if with_integral else 0.0)
 
         return LabDesign(LAB.id, params, model, made, factory, lqi=integral, rule=rule,
                          reference_states=REFERENCE_STATES,
                          control_law=LQI_LAW if ki else LQR_LAW,
                          controller={"positions": ("x_c", "x_2"), "velocity": "filtered "
                                      "derivative", "cutoff_rad_s": cut, "zero_at_start": (),
-                                     "integral_gain": ki,
-                                     "integral_band_m": config.integral_band_mm / 1e3})
+                                     "integral_gain": ki, **config.integrator_summary()})
 
     start_q, start_r = config.lqi_weights()
     start_ki = lqi(linear_model(nominal_parameters()), Q=np.diag(start_q), R=start_r,
@@ -525,6 +588,9 @@ def design_space():
             "integral": INTEGRAL_ACTIONS[0]},
         "flexlab LQR stage": {**{f"q{i}": v for i, v in enumerate(DEFAULT_Q, start=1)},
                               "r": DEFAULT_R, "integral": INTEGRAL_ACTIONS[2]},
+        "lab 004 start (Q = diag(0, 1, 0, 0), R = 0.5)": {
+            "q1": 0.0, "q2": 1.0, "q3": 0.0, "q4": 0.0, "r": 0.5,
+            "integral": INTEGRAL_ACTIONS[2]},
         "Q = I, R = 1": {"q1": 1.0, "q2": 1.0, "q3": 1.0, "q4": 1.0, "r": 1.0,
                          "integral": INTEGRAL_ACTIONS[2]},
         "Bryson (setpoint, 0.2 m/s, 10 V)": {
@@ -536,8 +602,8 @@ def design_space():
         choices=(Choice("integral", "integral action", INTEGRAL_ACTIONS, INTEGRAL_ACTIONS[0],
                         help="the lab's LQI, the workbook's Ki slider on the LQR gain, or none"),),
         presets=presets, plant_family=plant_family, bryson_maxima=BRYSON_MAXIMA, active=active,
-        notes=("lab 004 starts the LQR tuning dialog from values it does not print; the page "
-               "opens on flexlab's default LQI weights, Q = I, R = 1 is one click away",
+        notes=("lab 004's LQR tuning dialog starts from Q = diag(0, 1, 0, 0), R = 0.5 (preset "
+               "'lab 004 start'); the page opens on flexlab's default LQI weights",
                "Ki by hand: lab 004 in-lab step 13's slider gain on the integral of the "
                "x_2 error"))
 

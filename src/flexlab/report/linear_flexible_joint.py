@@ -149,8 +149,9 @@ def design_section(ctx: ReportContext) -> None:
     ctx.report.paragraph(f"LQI: Q = diag({_weights(qi)}), R = {qi['R'][0][0]:g}, K = "
                          f"[{', '.join(f'{k:.4g}' for k in qi['K'])}], Ki = {qi['Ki']:.4g} "
                          f"V/(m s), closed-loop poles {_poles(qi['closed_loop_poles'])}. Law: "
-                         f"{qi['control_law']}; {qi['anti_windup']} (band "
-                         f"{qi['integral_band_mm']:g} mm).")
+                         f"{qi['control_law']}; integrator: {qi['integrator_rule']}"
+                         + ("" if qi["workbook_integrator"] else f" ({qi['deviation']})")
+                         + ".")
 
 
 def tracking_section(ctx: ReportContext) -> None:
@@ -230,10 +231,13 @@ def notes_text(results) -> str:
         "first step, from rest, is listed but not counted. The steady-state error is the "
         "commanded level minus the mean load-cart position over the last 10 % of each step; "
         "'zero' is read as less than one encoder count. The voltage is the controller's "
-        "demand before the ±10 V clip, so a design that would saturate fails. The square wave "
-        f"is rate limited to {fixed(results['config']['rate_limit_mm_s'], 0)} mm/s, like the "
-        "rotary labs' setpoints, so that gains stiff enough to beat the friction stay below "
-        "10 V. Velocities come from filtered differences of the encoder positions, on the rig "
+        "demand before the ±10 V clip, so a design that would saturate fails. "
+        + ("The square wave steps in one sample, as the workbook's (no rate limiter). "
+           if results["config"]["rate_limit_mm_s"] is None else
+           f"Deviation: the square wave is rate limited to "
+           f"{fixed(results['config']['rate_limit_mm_s'], 0)} mm/s (the workbook's steps in "
+           "one sample). ")
+        + "Velocities come from filtered differences of the encoder positions, on the rig "
         "and in simulation alike.")
 
 
