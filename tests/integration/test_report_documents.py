@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 
-from flexlab.labs.registry import get_lab
+from flexlab.labs.registry import load_lab
 from flexlab.report.check import check_html, read_tables, split_tables
 from flexlab.report.meta import ReportOptions, TitleBlock
 from flexlab.report.outputs import write_lab_outputs
@@ -20,11 +20,9 @@ TITLE = TitleBlock(student="Ada Lovelace", group="B3", course="MECH 467",
 
 @pytest.fixture(scope="module", params=LABS)
 def lab(request, tmp_path_factory):
-    info = get_lab(request.param)
-    result = info.load().run_lab()
+    result = load_lab(request.param).run()
     out = tmp_path_factory.mktemp(request.param) / "out"
-    write_lab_outputs(result, out, lab_title=info.title,
-                      options=ReportOptions(title_block=TITLE, pdf=True))
+    write_lab_outputs(result, out, options=ReportOptions(title_block=TITLE, pdf=True))
     return request.param, result, out
 
 
@@ -108,14 +106,11 @@ def test_hide_truth_leaves_no_true_value_in_the_page(lab, tmp_path):
     """The twin's truth replaced by a sentinel: shown without --hide-truth, gone with it."""
     from flexlab.report.lab_report import build_report
 
-    name, result, _ = lab
-    results = json.loads(json.dumps(result.results))
-    results["rig"]["true_parameters"] = {k: SENTINEL for k in results["rig"]["true_parameters"]}
-    marked = replace(result, results=results)
-    title = get_lab(name).title
-    shown = build_report(marked, lab_title=title, figures_dir=tmp_path,
-                         options=ReportOptions()).to_html()
-    hidden = build_report(marked, lab_title=title, figures_dir=tmp_path,
+    _, result, _ = lab
+    marked = replace(result, rig={**result.rig, "true_parameters": {
+        k: SENTINEL for k in result.rig["true_parameters"]}})
+    shown = build_report(marked, figures_dir=tmp_path, options=ReportOptions()).to_html()
+    hidden = build_report(marked, figures_dir=tmp_path,
                           options=ReportOptions(hide_truth=True)).to_html()
     def visible(page):  # the text a reader sees (figure labels included, path data not)
         return re.sub(r"<[^>]+>", " ", page)

@@ -160,6 +160,11 @@ class Lab:
         ``() -> DesignSpace`` (:mod:`flexlab.labs.design_space`): the lab's design method
         as knobs with the workbook's starting values and a function that designs from
         them (``flexlab studio``, :func:`flexlab.simulate` with knob values).
+    rehydrate : callable, optional
+        ``(results, runs) -> LabResult``: the result of a finished run again, from its
+        results.json and recorded runs, with the typed parts its report draws recomputed
+        by analysis only (no experiment); its :attr:`LabResult.results` are the recorded
+        ones (``flexlab report DIR``, :mod:`flexlab.labs.rehydrate`).
     """
 
     id: str
@@ -187,6 +192,7 @@ class Lab:
     frequency_analysis: bool = False
     frequency_analysis_note: str = ""
     design_space: Callable[[], Any] | None = None
+    rehydrate: Callable[[Mapping[str, Any], Mapping[str, Run]], LabResult] | None = None
 
     def config_fields(self) -> tuple[str, ...]:
         """Names of the options :attr:`config_type` takes."""
@@ -243,6 +249,10 @@ class LabResult:
         Every recorded experiment, by the name its data files get.
     extras : mapping
         Results after the stages (e.g. the link's vibration analysis), typed too.
+    recorded : mapping, optional
+        The results as a finished run wrote them (results.json), for a result
+        rehydrated from its folder (:attr:`Lab.rehydrate`): :meth:`to_dict` returns them
+        instead of recomputing them from the parts.
     """
 
     lab: Lab
@@ -255,6 +265,7 @@ class LabResult:
     stages: Mapping[str, TrackingStage]
     runs: Mapping[str, Run]
     extras: Mapping[str, Any] = field(default_factory=dict)
+    recorded: Mapping[str, Any] | None = None
 
     def part(self, name: str) -> Any:
         """A typed part (from :attr:`parts`, :attr:`stages` or :attr:`extras`)."""
@@ -285,6 +296,10 @@ class LabResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The results as plain data (numbers may still be inf/nan: see ``flexlab.jsonio``)."""
+        if self.recorded is not None:
+            import copy
+
+            return copy.deepcopy(dict(self.recorded))
         out = self.header()
         out.update({k: to_plain(v) for k, v in self.parts.items()})
         out.update({k: v.to_dict() for k, v in self.stages.items()})

@@ -469,6 +469,10 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
         return LinearModelRig(model, lab=LAB.id, sample_time_s=dt)
 
     stages = {"simulation": run_cart_tracking("simulation", sim_rig(), design.gain, config)}
+    # the LQR work of lab 004 sec. 7.3 in simulation (untuned start, trends, Bryson, tuning)
+    from flexlab.labs.workbook_designs import cart_study
+
+    study = cart_study(LAB, params, config, stages["simulation"], config.tracking_setup())
     say("LQR on the rig")
     stages["lqr_rig"] = run_cart_tracking("lqr_rig", rig, design.gain, config)
     say("LQI design, simulation and rig")
@@ -492,7 +496,7 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
     parts = {"identification": ident, "model": ModelPart(model, params, model_details),
              "design": DesignPart(design, LQR_LAW), "lqi_design": DesignPart(integral, LQI_LAW,
                                                                              lqi_details),
-             "disturbance": disturbance}
+             "disturbance": disturbance, "design_study": study}
     return LabResult(lab=LAB, config=config, rig=rig.provenance(),
                      nominal=nominal_parameters(), parameters=params, model=model, parts=parts,
                      stages=stages, runs=runs)
@@ -615,6 +619,13 @@ def _build_report(result: LabResult, **options):
     return build(result, **options)
 
 
+def rehydrate(results, runs) -> LabResult:
+    """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.cart`)."""
+    from flexlab.labs.rehydrate import cart
+
+    return cart(LAB, results, runs)
+
+
 LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           design_method="LQR and LQI", nominal_parameters=nominal_parameters,
           linear_model=linear_model, oscillating_body=oscillating_body,
@@ -626,4 +637,5 @@ LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           design_space=design_space,
           frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
           "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
-          "0, 0], not analysed yet")
+          "0, 0], not analysed yet",
+          rehydrate=rehydrate)

@@ -386,6 +386,10 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
         "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
         feedback(placed.gain, setup, sample_time_s=dt, cutoff_rad_s=cut), setup)}
 
+    # 4b. the placement study of workbook 001 sec. 3.1 in simulation (zeta, wn, extra poles)
+    from flexlab.labs.workbook_designs import joint_study
+
+    study = joint_study(LAB, params, config, design, stages["simulation"], setup)
     # 5. rig: full- and partial-state feedback with the observers
     for name, partial in (("full_state", False), ("partial_state", True)):
         say(f"{name.replace('_', '-')} feedback on the rig")
@@ -399,7 +403,7 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
     runs.update({name: stage.run for name, stage in stages.items()})
     runs["full_state_filtered_derivative"] = derivative.run
     parts = {"identification": ident, "model": ModelPart(model, params),
-             "validation": validation, "design": design}
+             "validation": validation, "design": design, "design_study": study}
     return LabResult(lab=LAB, config=config, rig=rig.provenance(),
                      nominal=nominal_parameters(), parameters=params, model=model, parts=parts,
                      stages=stages, runs=runs,
@@ -480,6 +484,13 @@ def _build_report(result: LabResult, **options):
     return build(result, **options)
 
 
+def rehydrate(results, runs) -> LabResult:
+    """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.joint`)."""
+    from flexlab.labs.rehydrate import joint
+
+    return joint(LAB, results, runs)
+
+
 LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           design_method="pole placement", nominal_parameters=nominal_parameters,
           linear_model=linear_model, oscillating_body=oscillating_body,
@@ -488,4 +499,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           build_report=_build_report, default_design=default_design,
           reference_states=("theta",), runtime_controller=runtime_controller,
           draw_twin_parameters=draw_twin_parameters, frequency_analysis=True,
-          design_space=design_space)
+          design_space=design_space,
+          rehydrate=rehydrate)

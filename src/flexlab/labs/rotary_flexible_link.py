@@ -385,12 +385,24 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     stages: dict[str, TrackingStage] = {"simulation": run_tracking(
         "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
         feedback(design.gain, setup, sample_time_s=dt, derivative_cutoff_rad_s=cut), setup)}
+    # 4b. the design work of workbook 000 sec. 3.4.1 in simulation (Q = I, R = 1, q_i, Bryson)
+    from flexlab.labs.design_study import retune_on_rig
+    from flexlab.labs.workbook_designs import link_study
+
+    study = link_study(LAB, params, design, stages["simulation"], setup)
     # 5. on the rig: full- and partial-state feedback
     for name, partial in (("full_state", False), ("partial_state", True)):
         say(f"{name.replace('_', '-')} feedback on the rig")
         stages[name] = run_tracking(name, rig, feedback(design.gain, setup, sample_time_s=dt,
                                                         derivative_cutoff_rad_s=cut,
                                                         partial=partial), setup)
+    # 5b. workbook 000 sec. 3.4.2 steps 9-12: re-tuned and run again if the rig missed a spec
+    study = study.with_retune(retune_on_rig(
+        LAB, params, study, simulated=stages["simulation"], measured=stages["full_state"],
+        run_on_rig=lambda gain: run_tracking("full_state_retuned", rig, feedback(
+            gain, setup, sample_time_s=dt, derivative_cutoff_rad_s=cut), setup)))
+    if study.retune.stage is not None:
+        stages["full_state_retuned"] = study.retune.stage
     runs.update({name: stage.run for name, stage in stages.items()})
     provenance = rig.provenance()  # before the vibration analysis adds more experiments
 
@@ -404,7 +416,8 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
                               limit_rad=LINK_LIMIT_RAD, say=say)
     runs.update(vibration.runs)
     parts = {"identification": IdentificationPart(ident, free, not user_ks, kind="rotary"),
-             "model": ModelPart(model, params), "validation": validation, "design": design}
+             "model": ModelPart(model, params), "validation": validation, "design": design,
+             "design_study": study}
     return LabResult(lab=LAB, config=config, rig=provenance, nominal=nominal_parameters(),
                      parameters=params, model=model, parts=parts, stages=stages, runs=runs,
                      extras=vibration.parts())
@@ -476,6 +489,13 @@ def _build_report(result: LabResult, **options):
     return build(result, **options)
 
 
+def rehydrate(results, runs) -> LabResult:
+    """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.link`)."""
+    from flexlab.labs.rehydrate import link
+
+    return link(LAB, results, runs)
+
+
 LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_method="LQR",
           nominal_parameters=nominal_parameters, linear_model=linear_model,
           oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
@@ -484,4 +504,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_meth
           default_design=default_design, reference_states=("theta",),
           runtime_controller=runtime_controller, draw_twin_parameters=draw_twin_parameters,
           tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
-          frequency_analysis=True, design_space=design_space)
+          frequency_analysis=True, design_space=design_space,
+          rehydrate=rehydrate)

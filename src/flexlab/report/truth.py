@@ -53,14 +53,17 @@ def redact(value: Any) -> Any:
 def redact_result(result: Any) -> Any:
     """A lab result whose ``results`` and whose runs' provenance carry no truth.
 
-    ``result`` is a dataclass with ``results`` (dict) and ``runs`` (dict of
-    :class:`~flexlab.runs.Run`), as every lab's ``LabResult``; other fields are kept.
+    ``result`` is a dataclass with ``results`` and ``runs`` (dict of
+    :class:`~flexlab.runs.Run`), as every lab's ``LabResult`` (whose redacted results
+    become its ``recorded`` ones); other fields are kept.
     """
     from flexlab.runs import Run
 
     runs = {name: Run(run.time, run.signals, redact(run.meta))
             for name, run in getattr(result, "runs", {}).items()}
-    return dataclasses.replace(result, results=redact(result.results), runs=runs)
+    names = {f.name for f in dataclasses.fields(result)}
+    key = "recorded" if "recorded" in names else "results"  # a LabResult: its recorded results
+    return dataclasses.replace(result, **{key: redact(result.results)}, runs=runs)
 
 
 def truth_values(results: Mapping[str, Any]) -> list[tuple[str, float]]:
