@@ -85,6 +85,7 @@ def d(tmp_path_factory) -> Path:
     (root / "thesis" / "results.json").write_text("{}")
     (root / "thesis" / "chapter1.tex").write_text("precious")
     (root / "a_file").write_text("x")
+    (root / "title.toml").write_text('student = "Ada"\nname = "x"\n')
     (root / "dangling").symlink_to(root / "nowhere")
     return root
 
@@ -256,6 +257,22 @@ CASES = [
     ("out dangling", ["run", LINK, "--out", "{d}/dangling"], "is a broken symbolic link"),
     ("out holds results.json", ["run", LINK, "--out", "{d}/thesis"],
      "is not empty and holds no earlier flexlab results"),
+    # the report's options and rebuilding a report
+    ("run title file missing", ["run", LINK, "--title-file", "{d}/no.toml", "--out", "{d}/o6"],
+     "title block file {d}/no.toml does not exist"),
+    ("run title file not TOML", ["run", LINK, "--title-file", "{d}/ok.csv", "--out",
+                                 "{d}/o7"], "is not valid TOML"),
+    ("run title file binary", ["run", LINK, "--title-file", "{d}/binary.csv", "--out",
+                               "{d}/o9"], "cannot read title block file"),
+    ("run title file field", ["run", CART, "--title-file", "{d}/title.toml", "--out", "{d}/o8"],
+     "unknown field(s) name; the title block has student, group, course, instructor, date"),
+    ("report no folder", ["report", "{d}/nowhere"], "results folder {d}/nowhere does not exist"),
+    ("report a file", ["report", "{d}/a_file"], "is a file, not a results folder"),
+    ("report no results", ["report", "{d}"], "is not a flexlab results folder: it has no "
+                                             "results.json"),
+    ("report no lab", ["report", "{d}/thesis"], "names no lab; it was not written by"),
+    ("report title file", ["report", "{d}/thesis", "--title-file", "{d}/no.toml"],
+     "title block file {d}/no.toml does not exist"),
     # tune
     ("tune seed", ["tune", "--lab", LINK, "--seed", "-3"], "--seed must be a whole number"),
     ("tune plot folder", ["tune", "--lab", LINK, "--sweep", "q2", "--plot",
@@ -293,7 +310,7 @@ def test_bad_input_is_one_line_and_exit_2(name, argv, fragment, d, capsys, monke
     assert code == 2, err
     assert out == ""
     assert err.count("\n") == 1 and err.startswith("flexlab"), err
-    assert fragment in err, err
+    assert fragment.replace("{d}", str(d)) in err, err
     assert "Traceback" not in err and "Exception ignored" not in err
     after = sorted(p.relative_to(d).as_posix() for p in d.rglob("*"))
     assert after == before  # nothing written, nothing removed

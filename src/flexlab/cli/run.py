@@ -6,6 +6,7 @@ import sys
 from typing import Any
 
 from flexlab.cli.common import add_common, emit, load_lab, parse_numbers, parse_poles
+from flexlab.cli.report import add_report_options, report_options_of
 from flexlab.errors import DesignError, SpecificationError
 
 #: Design options of ``run`` -> the configuration field each sets and its parser.
@@ -65,7 +66,7 @@ def _lab_id(args) -> str:
 
 
 def cmd_run(args) -> int:
-    """Do the whole lab and write results.json, report.html, figures and data."""
+    """Do the whole lab and write results.json, report.html (report.pdf), figures and data."""
     from flexlab.params import parse_assignments
     from flexlab.preflight import check_seed
     from flexlab.report.outputs import OutputFolder
@@ -74,6 +75,7 @@ def cmd_run(args) -> int:
     overrides = parse_assignments(args.set)
     lab.parameters(overrides)  # validate before any experiment
     check_seed(args.seed)
+    report = report_options_of(args)  # the title file read, the PDF writer found
     folder = OutputFolder(args.out, lab=lab.id)
     folder.check()  # refusals and free space, before any experiment
     options: dict[str, Any] = {"seed": args.seed, "overrides": overrides,
@@ -94,10 +96,12 @@ def cmd_run(args) -> int:
 
     with folder:  # locked for this run; a failure is recorded there, the data kept
         result = lab.run(config, rig_factory=rig_factory, progress=progress)
-        paths = folder.write_lab_result(result)
+        paths = folder.write_lab_result(result, options=report)
     r = result.results
     lines = [f"{lab.title} lab on the {r['rig'].get('kind', '?')} rig (seed {args.seed})",
              *lab.summary_lines(r), f"wrote {paths['report']}"]
+    if "pdf" in paths:
+        lines.append(f"wrote {paths['pdf']}")
     emit(args, {"out": str(args.out), **{k: str(v) for k, v in paths.items()}, **r},
          "\n".join(lines))
     return 0
@@ -131,5 +135,6 @@ def add_parsers(sub) -> None:
     sp.add_argument("--band", type=float, default=None, metavar="PERCENT",
                     help="settling band in percent of the step (default: the lab's, 2 for the "
                     "link, 4 for the joint, 5 for the cart)")
+    add_report_options(sp)
     add_common(sp, lab_required=False)
     sp.set_defaults(func=cmd_run, run_parser=sp)

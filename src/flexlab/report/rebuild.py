@@ -74,6 +74,9 @@ def load_results_folder(path: str | os.PathLike) -> ResultsFolder:
     from flexlab.datafiles import read_run
 
     p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise DataError(f"{p} is a file, not a results folder (give the folder 'flexlab run "
+                        "--out' wrote)")
     if not p.is_dir():
         raise DataError(f"results folder {p} does not exist")
     rj = p / "results.json"
