@@ -38,7 +38,8 @@ _COLORS = COLORS
 @styled
 def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]], *,
                    title: str, xlabel: str = "time (s)", height_per_panel: float = 2.2,
-                   height_ratios: Sequence[float] | None = None) -> Figure:
+                   height_ratios: Sequence[float] | None = None,
+                   legends: str = "each") -> Figure:
     """Panels sharing the time axis.
 
     Parameters
@@ -50,6 +51,9 @@ def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]
         Figure title.
     height_ratios : sequence of float, optional
         Relative panel heights (default: all equal).
+    legends : {"each", "first"}
+        A legend in every panel with more than one line, or only in the first (when the
+        panels show the same runs: a legend costs as much to draw as a panel's traces).
 
     Examples
     --------
@@ -61,7 +65,7 @@ def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]
     """
     fig, axes = styled_figure(nrows=len(panels), panel_height_in=height_per_panel * 0.7,
                               height_ratios=height_ratios, title=title)
-    for ax, (ylabel, traces, limits) in zip(axes, panels, strict=True):
+    for i, (ax, (ylabel, traces, limits)) in enumerate(zip(axes, panels, strict=True)):
         handles, labels = [], []
         for tr in traces:
             handles.append(draw_trace(ax, tr))
@@ -73,7 +77,7 @@ def stacked_figure(panels: Sequence[tuple[str, Sequence[Trace], Sequence[float]]
                 handles.append(line)
                 labels.append("spec limit")
         ax.set_ylabel(ylabel)
-        if len(traces) > 1 or limits:
+        if (len(traces) > 1 or limits) and (legends == "each" or i == 0):
             ax.legend(handles, labels, loc="upper right")
     axes[-1].set_xlabel(xlabel)
     return fig
@@ -101,7 +105,7 @@ def free_oscillation_figure(run: Run, ident) -> Figure:
     a = run["alpha"] * DEG_PER_RAD
     offset = float(ident["offset_rad"])
     fig, (ax,) = styled_figure(panel_height_in=2.5, title=(
-        f"Free oscillation, servo held: $\\omega_n$ = {ident['natural_frequency_rad_s']:.2f} "
+        f"Free oscillation, servo held: ωn = {ident['natural_frequency_rad_s']:.2f} "
         f"rad/s, ζ = {ident['damping_ratio']:.4f}"))
     h = [draw_trace(ax, Trace(t, a, "measured link angle", COLORS["measured"], width=1.0))]
     peaks_t = np.asarray(ident["peak_times_s"], dtype=float)
@@ -143,7 +147,7 @@ def validation_figure(run: Run, *, title: str, alpha_offset: float = 0.0,
             Trace(t, (run["alpha"] - alpha_offset) * DEG_PER_RAD, "measured (rig)",
                   COLORS["measured"], width=1.1),
             Trace(t, run["alpha_model"] * DEG_PER_RAD, "model", COLORS["model"], model)], []),
-        ("motor voltage $V_m$ (V)", [Trace(t, run["voltage"], "input", COLORS["input"],
+        ("motor voltage Vm (V)", [Trace(t, run["voltage"], "input", COLORS["input"],
                                            width=1.0)], []),
     ], title=title, height_ratios=(1.0, 1.0, 0.55))
 
@@ -169,7 +173,7 @@ def tracking_figure(run: Run, *, title: str, deflection_limit_deg: float,
         (alpha_label, [Trace(t, run["alpha"] * DEG_PER_RAD, "α", COLORS["measured"],
                              width=1.1)],
          [deflection_limit_deg, -deflection_limit_deg]),
-        ("motor voltage $V_m$ (V)", _voltage_traces(run), [voltage_limit_V, -voltage_limit_V]),
+        ("motor voltage Vm (V)", _voltage_traces(run), [voltage_limit_V, -voltage_limit_V]),
     ], title=title)
 
 
@@ -217,7 +221,7 @@ def overlay_figure(runs: Sequence[tuple[str, Run, str]], *, title: str,
     limits = [] if deflection_limit_deg is None else [deflection_limit_deg, -deflection_limit_deg]
     return stacked_figure([("servo angle θ (deg)", theta, []),
                            (alpha_label, alpha, limits),
-                           ("motor voltage $V_m$ (V)", volt, [])], title=title)
+                           ("motor voltage Vm (V)", volt, [])], title=title, legends="first")
 
 
 def save_png(fig: Figure, path: str | Path, *, dpi: int = PNG_DPI) -> bytes:

@@ -1,4 +1,4 @@
-"""Render a figure once to PNG (for ``figures/``) and SVG (for the HTML and the PDF).
+"""Render a figure once to SVG (for the HTML and the PDF) and PNG (for ``figures/``).
 
 A figure built with a layout engine (``layout="constrained"``) is laid out once and
 then frozen, so that the second format does not pay for the layout again.
@@ -71,9 +71,64 @@ def freeze_layout(fig: Figure) -> None:
     fig.set_layout_engine("none")
 
 
+class PngCache:
+    """PNG files of earlier renders by the hash of their SVG: a figure whose SVG is the same
+    is the same figure, so its PNG need not be drawn again.
+
+    The SVG is deterministic (``svg.hashsalt``, no date), so rebuilding a report from the
+    same data finds every figure here (:meth:`from_folder` reads a report's ``figures/``).
+
+    Examples
+    --------
+    >>> cache = PngCache()
+    >>> cache.put("<svg/>", 200, b"\\x89PNG...")
+    >>> cache.get("<svg/>", 200)
+    b'\\x89PNG...'
+    """
+
+    def __init__(self) -> None:
+        self._found: dict[str, bytes | Path] = {}
+
+    @staticmethod
+    def key(svg: str, dpi: int) -> str:
+        """The cache key of an SVG at a PNG resolution."""
+        import hashlib
+
+        return hashlib.sha256(f"{dpi}\n{svg}".encode()).hexdigest()
+
+    @classmethod
+    def from_folder(cls, folder: str | os.PathLike, *, dpi: int = PNG_DPI) -> PngCache:
+        """The PNG files of ``folder`` next to an SVG of the same stem (none if missing)."""
+        cache = cls()
+        folder = Path(folder)
+        if folder.is_dir():
+            for svg in folder.glob("*.svg"):
+                png = svg.with_suffix(".png")
+                if png.is_file():
+                    cache._found[cls.key(svg.read_text(encoding="utf-8"), dpi)] = png
+        return cache
+
+    def get(self, svg: str, dpi: int) -> bytes | None:
+        """The PNG of ``svg`` at ``dpi``, or ``None``."""
+        hit = self._found.get(self.key(svg, dpi))
+        if isinstance(hit, Path):
+            try:
+                hit = hit.read_bytes()
+            except OSError:
+                return None
+        return hit
+
+    def put(self, svg: str, dpi: int, png: bytes) -> None:
+        """Remember ``png`` as the PNG of ``svg`` at ``dpi``."""
+        self._found[self.key(svg, dpi)] = png
+
+    def __len__(self) -> int:
+        return len(self._found)
+
+
 def render_figure(fig: Figure, *, name: str, folder: str | os.PathLike | None = None,
-                  dpi: int = PNG_DPI) -> RenderedFigure:
-    """Render ``fig`` to PNG and SVG (and write ``folder/name.png``, ``.svg``).
+                  dpi: int = PNG_DPI, cache: PngCache | None = None) -> RenderedFigure:
+    """Render ``fig`` to SVG and PNG (and write ``folder/name.png``, ``.svg``).
 
     Parameters
     ----------
@@ -84,6 +139,8 @@ def render_figure(fig: Figure, *, name: str, folder: str | os.PathLike | None = 
         Where to write the two files (nothing is written without it).
     dpi : int
         PNG resolution (default :data:`~flexlab.plotting.style.PNG_DPI`).
+    cache : PngCache, optional
+        Earlier renders: a figure whose SVG is found there keeps its PNG (not drawn again).
 
     Returns
     -------
@@ -91,14 +148,18 @@ def render_figure(fig: Figure, *, name: str, folder: str | os.PathLike | None = 
     """
     freeze_layout(fig)
     with figure_style():
-        buf = io.BytesIO()
-        # zlib level 1: a sixth of the drawing time saved for files about 15 % larger
-        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None},
-                    pil_kwargs={"compress_level": 1})
-        png = buf.getvalue()
         sbuf = io.StringIO()
         fig.savefig(sbuf, format="svg", metadata={"Date": None, "Creator": None})
         svg = sbuf.getvalue()
+        png = cache.get(svg, dpi) if cache is not None else None
+        if png is None:
+            buf = io.BytesIO()
+            # zlib level 1: a sixth of the drawing time saved for files about 15 % larger
+            fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None},
+                        pil_kwargs={"compress_level": 1})
+            png = buf.getvalue()
+            if cache is not None:
+                cache.put(svg, dpi, png)
     png_path = svg_path = None
     if folder is not None:
         folder = Path(folder)
@@ -157,7 +218,8 @@ class FigureRenderer:
     Building a figure (its artists) stays in the caller; the drawing, which is most of
     the cost, goes to ``workers`` forked processes (the figure travels pickled, a few
     milliseconds). With ``workers=0``, or if a figure cannot be pickled, it is drawn
-    in this process. Use as a context manager, or call :meth:`close`.
+    in this process, and ``cache`` (:class:`PngCache`) spares the PNG of a figure drawn
+    before. Use as a context manager, or call :meth:`close`.
 
     Examples
     --------
@@ -170,9 +232,10 @@ class FigureRenderer:
     """
 
     def __init__(self, folder: str | os.PathLike | None, *, workers: int | None = None,
-                 dpi: int = PNG_DPI) -> None:
+                 dpi: int = PNG_DPI, cache: PngCache | None = None) -> None:
         self.folder = None if folder is None else str(folder)
         self.dpi = dpi
+        self.cache = cache
         self.workers = default_workers() if workers is None else int(workers)
         self._pool = None
         self._pending: list[PendingFigure] = []
@@ -202,7 +265,7 @@ class FigureRenderer:
                 self._pending.append(pending)
                 return pending
         pending = PendingFigure(name, done=render_figure(fig, name=name, folder=self.folder,
-                                                         dpi=self.dpi))
+                                                         dpi=self.dpi, cache=self.cache))
         self._pending.append(pending)
         return pending
 

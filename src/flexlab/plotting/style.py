@@ -20,6 +20,7 @@ from contextlib import contextmanager
 
 import matplotlib
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 #: Width of every report figure (inches): the text width of an A4 page with 2 cm margins.
 FIGURE_WIDTH_IN = 7.0
@@ -111,6 +112,8 @@ def styled_figure(*, nrows: int = 1, height_in: float | None = None,
             "height_ratios": ratios, "left": _LEFT_IN / width_in,
             "right": 1 - _RIGHT_IN / width_in, "bottom": _BOTTOM_IN / height_in,
             "top": 1 - top / height_in, "hspace": gap / mean_panel})[:, 0]
+        for ax in axes:  # five values are enough to read a panel; ticks cost drawing time
+            ax.yaxis.set_major_locator(MaxNLocator(5))
         if title:
             fig.suptitle(title, y=1 - 0.1 / height_in, va="top")
     return fig, list(axes)

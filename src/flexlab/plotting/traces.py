@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
 from matplotlib.patches import Patch
 
 from flexlab.plotting.envelope import envelope, needs_envelope
@@ -84,6 +85,31 @@ def band_columns(ax: Axes, env, *, line_width_pt: float) -> tuple[np.ndarray, np
     return np.where(keep, env.low, np.nan), np.where(keep, env.high, np.nan)
 
 
+def band_polygons(edges: np.ndarray, low: np.ndarray, high: np.ndarray) -> list[np.ndarray]:
+    """The band as polygons, one per run of columns that have one (NaN: no band there).
+
+    Each column spans its own bin ``[edges[i], edges[i + 1]]`` from ``low[i]`` to
+    ``high[i]`` (a step outline, as ``fill_between`` with repeated points draws it, at a
+    fraction of its cost).
+
+    Examples
+    --------
+    >>> p = band_polygons(np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.0, np.nan, 1.0]),
+    ...                   np.array([1.0, np.nan, 2.0]))
+    >>> [q.shape for q in p]
+    [(4, 2), (4, 2)]
+    """
+    finite = np.isfinite(low) & np.isfinite(high)
+    flips = np.flatnonzero(np.diff(np.concatenate([[0], finite.astype(np.int8), [0]])))
+    out = []
+    for a, b in zip(flips[::2], flips[1::2], strict=True):
+        x = np.repeat(edges[a:b + 1], 2)[1:-1]
+        top, bottom = np.repeat(high[a:b], 2), np.repeat(low[a:b], 2)
+        out.append(np.column_stack([np.concatenate([x, x[::-1]]),
+                                    np.concatenate([top, bottom[::-1]])]))
+    return out
+
+
 def draw_trace(ax: Axes, trace: Trace, *, columns: int | None = None):
     """Draw ``trace`` on ``ax``; long traces as a min/max band with the mean line.
 
@@ -116,12 +142,14 @@ def draw_trace(ax: Axes, trace: Trace, *, columns: int | None = None):
     # each column's band spans exactly its own bin, so every sample lies inside it
     if not np.any(np.isfinite(low)):  # the line covers every sample
         return line
-    x = np.repeat(env.edges, 2)[1:-1]
     # the outline, as wide as the line, covers what the line's own stroke would cover
     # beyond the extreme samples
-    ax.fill_between(x, np.repeat(low, 2), np.repeat(high, 2), facecolor=color,
-                    edgecolor=color, alpha=BAND_ALPHA, lw=trace.width, zorder=z,
-                    label="_band")
+    ax.add_collection(PolyCollection(band_polygons(env.edges, low, high), facecolors=color,
+                                     edgecolors=color, alpha=BAND_ALPHA, linewidths=trace.width,
+                                     zorder=z, label="_band"), autolim=False)
+    # the limits grow to the band lazily, with the line's own request: asking the axes to
+    # autoscale now would compute the view once per trace
+    ax.update_datalim([(env.edges[0], np.nanmin(low)), (env.edges[-1], np.nanmax(high))])
     if np.mean(np.isfinite(low)) < LEGEND_BAND_FRACTION:  # a few steep columns only
         return line
     return (Patch(facecolor=color, alpha=BAND_ALPHA, lw=0), line)

@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogLocator
 
 from flexlab.plotting.style import COLORS, styled, styled_figure
 from flexlab.plotting.traces import Trace, draw_trace
@@ -126,41 +127,63 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
 
 @styled
 def bode_figure(analyses: Mapping[str, object], *, which: str) -> Figure:
-    """Bode plot of the closed loop (``which="closed"``) or of L(s) (``"loop"``)."""
-    title = ("Closed loop θ_d → θ" if which == "closed" else
-             "Loop broken at the plant input, L(s) = K (sI - A)^-1 B")
-    fig, (ax_m, ax_p) = styled_figure(nrows=2, panel_height_in=2.0, title=title)
-    for name, a in analyses.items():
-        H = a.closed_loop if which == "closed" else a.loop
-        color = _CASE_COLORS.get(name)
-        ax_m.semilogx(a.omega, 20 * np.log10(np.abs(H)), color=color, label=a.label)
-        ax_p.semilogx(a.omega, np.degrees(np.unwrap(np.angle(H))), color=color, label=a.label)
-        if which == "closed" and math.isfinite(a.bandwidth_rad_s):
-            ax_m.axvline(a.bandwidth_rad_s, color=color, ls=":", lw=1.0)
-            ax_m.annotate(f"ω_B = {a.bandwidth_rad_s:.2f} rad/s",
-                          (a.bandwidth_rad_s, -3), textcoords="offset points",
-                          xytext=(4, -14 if name == "full_state" else 4), fontsize=8,
-                          color=color)
-        if which == "loop":
-            mg = a.margins
-            if math.isfinite(mg.gain_crossover_rad_s):
-                ax_m.plot([mg.gain_crossover_rad_s], [0], "o", color=color, ms=5)
-            gm, pm = mg.gain_margin_dB, mg.phase_margin_deg
-            row = list(analyses).index(name)
-            ax_p.text(0.98, 0.16 + 0.1 * row,
-                      f"{a.label}: PM = {'∞' if math.isinf(pm) else f'{pm:.1f}°'} at "
-                      f"{mg.gain_crossover_rad_s:.1f} rad/s, GM = "
-                      f"{'∞' if math.isinf(gm) else f'{gm:.1f} dB'}",
-                      transform=ax_p.transAxes, ha="right", fontsize=8, color=color)
-    if which == "closed":
-        ax_m.axhline(-3, color="0.5", ls="--", lw=0.8, label="-3 dB")
-    else:
-        ax_m.axhline(0, color="0.5", ls="--", lw=0.8, label="0 dB")
-        ax_p.axhline(-180, color="0.5", ls="--", lw=0.8, label="-180°")
-    ax_m.set_ylabel("magnitude (dB)")
-    ax_p.set_ylabel("phase (deg)")
-    ax_p.set_xlabel("frequency ω (rad/s)")
-    for ax, loc in ((ax_m, "lower left"), (ax_p, "upper left")):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc=loc)
+    """Bode plots of full- and partial-state feedback.
+
+    ``which="closed"``: magnitude and phase of the closed loop θ_d → θ; ``"loop"``: of
+    L(s) = K (sI - A)^-1 B; ``"both"``: the closed loop's magnitude above the loop's
+    magnitude and phase (one figure for the bandwidth and the margins).
+    """
+    if which not in ("closed", "loop", "both"):
+        raise ValueError(f"which must be 'closed', 'loop' or 'both'; got {which!r}")
+    titles = {"closed": "Closed loop θ_d → θ",
+              "loop": "Loop broken at the plant input, L(s) = K (sI - A)^-1 B",
+              "both": "Closed loop θ_d → θ, and the loop broken at the plant input"}
+    panels = {"closed": ("closed", "closed phase"), "loop": ("loop", "loop phase"),
+              "both": ("closed", "loop", "loop phase")}[which]
+    fig, axes = styled_figure(nrows=len(panels), panel_height_in=1.7, title=titles[which],
+                              panel_titles=which == "both")
+    for ax, panel in zip(axes, panels, strict=True):
+        _bode_panel(ax, analyses, panel, titled=which == "both")
+    axes[-1].set_xlabel("frequency ω (rad/s)")
     return fig
+
+
+def _bode_panel(ax, analyses: Mapping[str, object], panel: str, *, titled: bool) -> None:
+    loop = panel.startswith("loop")
+    phase = panel.endswith("phase")
+    for row, (name, a) in enumerate(analyses.items()):
+        H = a.loop if loop else a.closed_loop
+        color = _CASE_COLORS.get(name)
+        y = np.degrees(np.unwrap(np.angle(H))) if phase else 20 * np.log10(np.abs(H))
+        ax.semilogx(a.omega, y, color=color, label=a.label)
+        if not loop and not phase and math.isfinite(a.bandwidth_rad_s):
+            ax.axvline(a.bandwidth_rad_s, color=color, ls=":", lw=1.0)
+            ax.annotate(f"ω_B = {a.bandwidth_rad_s:.2f} rad/s", (a.bandwidth_rad_s, -3),
+                        textcoords="offset points",
+                        xytext=(4, -14 if name == "full_state" else 4), fontsize=7.5,
+                        color=color)
+        mg = getattr(a, "margins", None)
+        if loop and not phase and math.isfinite(mg.gain_crossover_rad_s):
+            ax.plot([mg.gain_crossover_rad_s], [0], "o", color=color, ms=5)
+        if loop and phase:
+            gm, pm = mg.gain_margin_dB, mg.phase_margin_deg
+            ax.text(0.98, 0.16 + 0.12 * row,
+                    f"{a.label}: PM = {'∞' if math.isinf(pm) else f'{pm:.1f}°'} at "
+                    f"{mg.gain_crossover_rad_s:.1f} rad/s, GM = "
+                    f"{'∞' if math.isinf(gm) else f'{gm:.1f} dB'}",
+                    transform=ax.transAxes, ha="right", fontsize=7.5, color=color)
+    if phase:
+        if loop:
+            ax.axhline(-180, color="0.5", ls="--", lw=0.8, label="-180°")
+        ax.set_ylabel("phase (deg)")
+    else:
+        ref = 0.0 if loop else -3.0
+        ax.axhline(ref, color="0.5", ls="--", lw=0.8, label=f"{ref:g} dB")
+        ax.set_ylabel("magnitude (dB)")
+    if titled:
+        ax.set_title({"closed": "closed loop θ_d → θ", "loop": "loop L(jω): magnitude",
+                      "loop phase": "loop L(jω): phase"}[panel], fontsize=8, loc="left")
+    ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+    ax.grid(True, which="major", alpha=0.3)
+    ax.grid(True, which="minor", alpha=0.12)
+    ax.legend(loc="upper left" if phase else "lower left")

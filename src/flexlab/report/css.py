@@ -38,6 +38,9 @@ figure img,figure svg.plot{max-width:100%;height:auto;display:block}
 figure svg.plot{width:100%}
 figcaption{font-size:.92em;color:#333;margin-top:.3em}
 .pass{color:#17641b;font-weight:600}.fail{color:#b00020;font-weight:600}
+p.question{margin:.9em 0 .25em 0}
+p.answer{margin:.25em 0 .6em 1.4em}
+ol.steps{margin:.3em 0 .8em 0}
 .note{background:#f6f6f0;border-left:4px solid #c9c28a;padding:.5em .8em}
 code,pre{font-family:'DejaVu Sans Mono',ui-monospace,monospace;font-size:.9em}
 pre{background:var(--soft);padding:.5em;overflow-x:auto}
@@ -59,6 +62,7 @@ font-family:'DejaVu Sans',sans-serif}
 font-family:'DejaVu Sans',sans-serif}}
 @media print{
 body{max-width:none;margin:0;padding:0;font-size:10pt;line-height:1.35}
+table{font-size:8.5pt}
 h1,h2,h3,h4,h5,h6{break-after:avoid;page-break-after:avoid;break-inside:avoid}
 table,figure,div.equation,pre,.note{break-inside:avoid;page-break-inside:avoid}
 tr,caption,figcaption{break-inside:avoid;page-break-inside:avoid}

@@ -20,8 +20,8 @@ def _v(x):
         float("inf") if x == "inf" else str(x)
 
 
-def add_sections(ctx: ReportContext, *, first_section: int) -> None:
-    """Append the vibration sections, numbered from ``first_section``.
+def add_sections(ctx: ReportContext, *, level: int = 2) -> None:
+    """Append the vibration sections as headings of ``level``.
 
     The figures are drawn from the typed results of the run (``ctx.result``'s
     ``repeated_free_oscillation``, ``modes``, ``frequency_analysis`` and
@@ -30,17 +30,16 @@ def add_sections(ctx: ReportContext, *, first_section: int) -> None:
     r = ctx.results
     if ctx.result is None or "modes" not in r:
         return
-    n = first_section
     true = r["rig"].get("true_parameters", {})
     rf = r["repeated_free_oscillation"]
-    ctx.report.heading(f"{n}. Repeated free oscillations (table B.1)")
+    ctx.report.heading("Repeated free oscillations (Table B.1)", level)
     repeated = ctx.result.part("repeated_free_oscillation")
     if repeated.repeated is None:
         ctx.report.paragraph(f"The repeated free oscillations could not be identified: "
                              f"{rf['error']}")
     else:
         _table_b1(ctx, rf, repeated, true)
-    _rest(ctx, n)
+    _rest(ctx, level)
 
 
 def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
@@ -52,12 +51,25 @@ def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
                     alt="three free oscillations")
     rows = rf["table_B1"]
     labels = [row["label"] for row in rows]
-    quantities = [("peaks used", "n_peaks", ""), ("log decrement δ", "log_decrement", "-"),
-                  ("period T_osc", "period_s", "s"), ("damping ratio ζ", "damping_ratio", "-"),
+    peaks = [(rec["peak_times_s"], rec["peak_values_rad"]) for rec in rf["records"]]
+    quantities = [("number of peaks selected n", "n_peaks", ""),
+                  ("time of peak 1, t_1", lambda i: peaks[i][0][0], "s"),
+                  ("time of peak n, t_n", lambda i: peaks[i][0][-1], "s"),
+                  ("magnitude of peak 1, O_1", lambda i: math.degrees(peaks[i][1][0]), "deg"),
+                  ("magnitude of peak n, O_n", lambda i: math.degrees(peaks[i][1][-1]), "deg"),
+                  ("time period T_osc (eq. 1.12)", "period_s", "s"),
+                  ("log decrement δ (eq. 1.10)", "log_decrement", "-"),
+                  ("damping ratio ζ", "damping_ratio", "-"),
                   ("damped frequency ω_d", "damped_frequency_rad_s", "rad/s"),
                   ("natural frequency ω_n", "natural_frequency_rad_s", "rad/s"),
                   ("stiffness Ks", "stiffness", "N m/rad"), ("damping Bl", "damping", "N m s/rad")]
-    body = [[q, unit] + [("" if row[key] is None else _v(row[key])) for row in rows]
+
+    def cell(key, i, row):
+        if callable(key):
+            return _v(key(i)) if i < len(peaks) else ""
+        return "" if row[key] is None else _v(row[key])
+
+    body = [[q, unit] + [cell(key, i, row) for i, row in enumerate(rows)]
             for q, key, unit in quantities]
     rep.table(["parameter", "unit", *labels], body,
               caption=f"Table B.1: identification per record (Figure {f1}) and from the averaged "
@@ -75,7 +87,7 @@ def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
     rep.paragraph(text)
 
 
-def _rest(ctx: ReportContext, n: int) -> None:
+def _rest(ctx: ReportContext, level: int) -> None:
     rep, r = ctx.report, ctx.results
     modes = ctx.result.part("modes")
     frequency = ctx.result.part("frequency_analysis")
@@ -83,8 +95,7 @@ def _rest(ctx: ReportContext, n: int) -> None:
     # --- beam theory and chirp -------------------------------------------------------------
     m = r["modes"]
     th = m["beam_theory"]
-    n += 1
-    rep.heading(f"{n}. Bending modes: beam theory and the chirp experiment")
+    rep.heading("Bending modes: beam theory and the chirp experiment", level)
     inp = th["inputs"]
     rep.paragraph(
         f"Euler-Bernoulli clamped-free beam (lab 003 eqs. 1.24-1.26): E = {inp['E']:.3g} Pa, "
@@ -131,8 +142,7 @@ def _rest(ctx: ReportContext, n: int) -> None:
         "second mode shows up strongly in α although the tip hardly moves in it.")
 
     # --- mode shapes --------------------------------------------------------------------------
-    n += 1
-    rep.heading(f"{n}. Mode shapes (table B.2)")
+    rep.heading("Mode shapes (Table B.2)", level)
     if modes.shapes:
         f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
                         caption="Theoretical shape (eq. 1.25) and the virtual rig's deflection "
@@ -164,15 +174,13 @@ def _rest(ctx: ReportContext, n: int) -> None:
 
     # --- frequency analysis ---------------------------------------------------------------
     fa = r["frequency_analysis"]
-    n += 1
-    rep.heading(f"{n}. Bandwidth and stability margins")
-    f4 = ctx.figure("bode_closed_loop", bode_figure(frequency, which="closed"),
-                    caption="Closed loop from θ_d to θ with u = K (x_d - x), full- and "
-                    "partial-state feedback, on the design model; dotted: the -3 dB bandwidth.",
-                    alt="closed-loop Bode plot")
-    f5 = ctx.figure("bode_loop", bode_figure(frequency, which="loop"),
-                    caption="The loop broken at the plant input, L(s) = K (sI - A)^-1 B; dots: "
-                    "gain crossovers.", alt="loop Bode plot")
+    rep.heading("Bandwidth and stability margins", level)
+    f4 = ctx.figure("bode", bode_figure(frequency, which="both"),
+                         caption="Top: the closed loop from θ_d to θ with u = K (x_d − x), "
+                         "full- and partial-state feedback, on the design model (dotted: the "
+                         "−3 dB bandwidth). Below: the loop broken at the plant input, L(s) = "
+                         "K (sI − A)⁻¹ B, its magnitude (dots: gain crossovers) and phase.",
+                         alt="Bode plots of the closed loop and of the loop")
     rows = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
         a = fa[key]
@@ -181,7 +189,7 @@ def _rest(ctx: ReportContext, n: int) -> None:
                      _v(a["gain_crossover_rad_s"]), _v(a["check"]["phase_margin_deg"])])
     rep.table(["feedback", "bandwidth (rad/s)", "gain margin (dB)", "phase crossover (rad/s)",
                "phase margin (deg)", "gain crossover (rad/s)", "check: PM by sweep (deg)"], rows,
-              caption=f"Bandwidth (Figure {f4}) and margins (Figure {f5}); n/a: no crossover")
+              caption=f"Bandwidth and margins (Figure {f4}); n/a: no crossover")
     rep.paragraph(
         "An infinite gain margin means L(jω) never crosses the negative real axis: no increase "
         "of the loop gain destabilizes the loop (the classical LQR property with full-state "
@@ -192,12 +200,15 @@ def _rest(ctx: ReportContext, n: int) -> None:
         "frequency sweep of L(jω); in results.json infinities are written as \"inf\".")
 
     # --- simulation vs experiment ----------------------------------------------------------
-    n += 1
     sv = r["simulation_vs_experiment"]
-    rep.heading(f"{n}. Simulation against experiment")
+    rep.heading("Simulation against experiment", level)
     nums = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
         s = sv[key]
+        drawn = ctx.figures_by_role.get(f"rig_and_model_{key}")
+        if drawn is not None:  # the control section drew the rig with this simulation
+            nums.append(drawn)
+            continue
         nums.append(ctx.figure(f"sim_vs_rig_{key}", overlay_figure(
             [("simulation", simulations[key].simulated, "#2ca02c"),
              ("rig", ctx.runs[key], "#1f77b4")],
@@ -208,6 +219,15 @@ def _rest(ctx: ReportContext, n: int) -> None:
             f"{math.degrees(s['initial_state'][1]):.3f} deg). Fit θ "
             f"{s['fit_percent_theta']:.1f} %, α {s['fit_percent_alpha']:.1f} %.",
             alt=f"simulation and rig, {title}"))
+    rep.table(["feedback", "initial θ (deg)", "initial α (deg)", "fit θ (%)", "fit α (%)"],
+              [[title, math.degrees(sv[k]["initial_state"][0]),
+                math.degrees(sv[k]["initial_state"][1]), _v(sv[k]["fit_percent_theta"]),
+                _v(sv[k]["fit_percent_alpha"])]
+               for k, title in (("full_state", "full-state"), ("partial_state",
+                                                              "partial-state"))],
+              caption=f"Simulation from the measured initial state against the rig (Figures "
+              f"{nums[0]} and {nums[1]}); the initial state is averaged over the first samples "
+              "of each run, velocities 0")
     rep.paragraph(
         f"Why the link first deflects opposite to the servo rotation (Figures {nums[0]}-"
         f"{nums[1]}): the motor torque accelerates the hub, and the link's own inertia resists; "

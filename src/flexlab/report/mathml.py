@@ -76,11 +76,14 @@ def matrix_latex(matrix, *, digits: int = 4, brackets: str = "bmatrix") -> str:
     matrix : array_like
         1-D (a row) or 2-D real values.
     digits : int
-        Significant digits of each entry.
+        Significant digits of each entry; an entry below 1e-12 of the largest is written
+        as 0 (the rounding noise of a matrix product).
     brackets : str
         ``bmatrix`` (square brackets) or ``pmatrix`` (parentheses).
     """
     rows = np.atleast_2d(np.asarray(matrix, dtype=float))
+    scale = float(np.max(np.abs(rows[np.isfinite(rows)]), initial=0.0))
+    rows = np.where(np.abs(rows) < 1e-12 * scale, 0.0, rows)  # rounding noise of a product
     body = r" \\ ".join(" & ".join(number_latex(v, digits=digits) for v in row) for row in rows)
     return f"\\begin{{{brackets}}} {body} \\end{{{brackets}}}"
 

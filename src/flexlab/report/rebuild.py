@@ -10,7 +10,9 @@ writes it):
   which the figures use (a simulated run is drawn dashed, a gauge offset is removed).
 
 The lab's ``Lab.rehydrate`` (:mod:`flexlab.labs.rehydrate`) makes the result again from
-these, recomputing by analysis only what the figures draw besides the runs.  The new
+these, recomputing by analysis only what the figures draw besides the runs.  A figure
+that comes out the same as in the old ``figures/`` (its SVG identical) keeps its PNG,
+which is most of a figure's drawing time.  The new
 ``report.html`` (``report.pdf``) and figures replace the old ones under the folder's
 lock (a run writing into the folder refuses the rebuild, and the other way round); the
 marker's list of files is brought up to date; an old ``report.pdf`` is removed when no
@@ -199,7 +201,7 @@ def rebuild_report(path: str | os.PathLike, *, options: ReportOptions | None = N
         try:
             (tmp / "figures").mkdir()
             rep = build_report(result, figures_dir=tmp / "figures", options=options,
-                               workers=workers)
+                               workers=workers, reuse_figures=folder.path / "figures")
             page = rep.to_html()
             atomic_write(tmp / "report.html", lambda f: f.write(page))
             if options.pdf:

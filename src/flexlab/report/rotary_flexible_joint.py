@@ -1,7 +1,11 @@
-"""The report of the Rotary Flexible Joint lab, with the workbook's Tables 1 and 2.
+"""The report of the Rotary Flexible Joint lab, in the shape of workbook 001's template.
 
-The tracking figures are the link lab's, with the deflection panel labelled for the arm's
-deflection across the joint.
+Objectives; modelling (sec. 2: the sine sweep and its power spectrum, the model and its
+validation) and control design (sec. 3: pole placement through the companion form, the
+placement study, simulation, implementation, partial-state feedback), each with its
+procedure, pre-lab questions, results (Tables 1 and 2 filled), analysis and conclusions;
+the conclusions with every specification's verdict; method notes and parameters in the
+appendix.
 """
 
 from __future__ import annotations
@@ -11,85 +15,139 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flexlab.plotting.figures import Trace, overlay_figure, stacked_figure, tracking_figure
+from flexlab.plotting.figures import Trace, stacked_figure
+from flexlab.plotting.style import COLORS, styled, styled_figure
+from flexlab.plotting.traces import draw_trace
+from flexlab.report import design_work as dw
+from flexlab.report import equations as eq
 from flexlab.report.html import Report
-from flexlab.report.rotary_flexible_link import STAGE_TITLES
-from flexlab.report.sections import (
-    ReportContext,
-    parameters_table,
-    rig_note,
-    spec_check_table,
-    summary_table,
-    tracking_figures,
-    validation_section,
+from flexlab.report.joint_control import control_section
+from flexlab.report.rotary_sections import (
+    STAGE_TITLES,
+    model_analysis,
+    model_conclusion,
+    model_prelab,
+    table1,
+    validation_analysis,
+    validation_results,
 )
-from flexlab.report.text import matrix_mathml
-from flexlab.report.text import poles_text as _poles
-from flexlab.report.text import table_value as _num
+from flexlab.report.sections import ReportContext, method_notes, parameters_table, rig_note
+from flexlab.report.workbook import (
+    answer,
+    conclusions_table,
+    objectives,
+    question,
+    shortfalls,
+    steps,
+)
 from flexlab.units import DEG_PER_RAD
+
+__all__ = ["ARM_LABEL", "build", "spectrum_figure", "sweep_figure"]
 
 #: The deflection panel of this lab shows the arm across the spring joint.
 ARM_LABEL = "arm deflection α (deg)"
+
 
 def sweep_figure(run) -> Figure:
     """Setpoint, servo angle, arm deflection and voltage during the sine sweep."""
     t = run.time
     return stacked_figure([
         ("servo angle θ (deg)", [
-            Trace(t, run["setpoint"] * DEG_PER_RAD, "sweep setpoint", "#555555", "--", 1.0),
-            Trace(t, run["theta"] * DEG_PER_RAD, "θ (encoder)", "#1f77b4", width=1.0)], []),
-        ("arm deflection α (deg)", [Trace(t, run["alpha"] * DEG_PER_RAD, "α", "#1f77b4",
+            Trace(t, run["setpoint"] * DEG_PER_RAD, "sweep setpoint", COLORS["setpoint"],
+                  (0, (6.0, 2.0, 1.5, 2.0)), 1.0),
+            Trace(t, run["theta"] * DEG_PER_RAD, "θ (encoder)", COLORS["measured"], width=1.0)],
+         []),
+        ("arm deflection α (deg)", [Trace(t, run["alpha"] * DEG_PER_RAD, "α", COLORS["measured"],
                                           width=0.9)], []),
-        ("motor voltage $V_m$ (V)", [Trace(t, run["voltage"], "applied", "k", width=0.8)], []),
+        ("motor voltage Vm (V)", [Trace(t, run["voltage"], "applied", COLORS["input"],
+                                           width=0.8)], []),
     ], title="Sine sweep of the servo angle and the arm's response", xlabel="time (s)",
         height_ratios=(0.8, 1.0, 0.6))
 
 
+@styled
 def spectrum_figure(ident, *, true_frequency_Hz: float | None = None) -> Figure:
     """The power spectrum of alpha with the peak (and the twin's true frequency) marked."""
     s = ident.spectrum
     f, p = s.frequency_Hz, s.values
     lo, hi = ident.band_Hz
     keep = (f > 0) & (f <= 2 * hi)  # the DC bin is empty (mean removed)
-    fig = Figure(figsize=(8.0, 3.6), layout="constrained")
-    ax = fig.subplots()
+    fig, (ax,) = styled_figure(panel_height_in=2.6, title=(
+        f"Power spectrum of the arm deflection (N = {s.n_samples}, FFT length {s.n_fft}, "
+        f"resolution {s.resolution_Hz * 1000:.1f} mHz)"))
     floor = max(float(np.percentile(p[keep], 1)), 1e-12 * float(p[keep].max()))
-    ax.semilogy(f[keep], np.maximum(p[keep], floor), color="#1f77b4", lw=1.0,
-                label="power spectrum of α")
+    ax.set_yscale("log")
+    handle = draw_trace(ax, Trace(f[keep], np.maximum(p[keep], floor), "power spectrum of α",
+                                  COLORS["measured"], width=1.0))
     ax.set_ylim(bottom=0.5 * floor)
     top = ident.peaks[0]
-    ax.plot([top.frequency_Hz], [top.value], "v", color="#d62728", ms=8,
-            label=f"peak {top.frequency_Hz:.3f} Hz ({top.frequency_rad_s:.2f} rad/s)")
+    handles = [handle, *ax.plot([top.frequency_Hz], [top.value], "v", color=COLORS["model"],
+                                ms=7)]
+    labels = ["power spectrum of α",
+              f"peak {top.frequency_Hz:.3f} Hz ({top.frequency_rad_s:.2f} rad/s)"]
     if true_frequency_Hz is not None:
-        ax.axvline(true_frequency_Hz, color="0.4", ls=":", lw=1.0,
-                   label=f"twin's true f_n {true_frequency_Hz:.3f} Hz")
-    ax.axvspan(lo, hi, color="0.9", zorder=0, label="band searched")
+        handles.append(ax.axvline(true_frequency_Hz, color="0.4", ls=":", lw=1.0))
+        labels.append(f"twin's true f_n {true_frequency_Hz:.3f} Hz")
+    handles.append(ax.axvspan(lo, hi, color="0.92", zorder=0))
+    labels.append("band searched")
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("power P = 2|Y|²/N (rad²)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"Power spectrum of the arm deflection (N = {s.n_samples}, FFT length "
-                 f"{s.n_fft}, resolution {s.resolution_Hz * 1000:.1f} mHz)", fontsize=11)
+    ax.legend(handles, labels, loc="upper right")
     return fig
 
 
-def identification_section(ctx: ReportContext) -> None:
-    """Sec. 2: the sine sweep, its power spectrum and ``Ks`` from the peak."""
-    r, rep = ctx.results, ctx.report
-    ident = r["identification"]
+def _objectives(ctx: ReportContext) -> None:
+    ctx.report.heading("Objectives")
+    objectives(ctx.report, "The goal is to turn the servo to a commanded angle while keeping "
+               "the arm on its spring joint from swinging. On the way:", [
+                   "model the servo and the arm with the Lagrange method and find the linear "
+                   "state-space model;",
+                   "find the joint's stiffness from the power spectrum of a sine-sweep "
+                   "response, and validate the model against the rig;",
+                   "place the closed-loop poles through the companion form, and see what "
+                   "each pole does (a placement study in simulation);",
+                   "simulate the closed loop, run it on the rig, and assess partial-state "
+                   "feedback."])
+
+
+def _modelling(ctx: ReportContext) -> None:
+    rep, r = ctx.report, ctx.results
+    ident, used, val = r["identification"], r["parameters"]["used"], r["validation"]
     true = r["rig"].get("true_parameters", {})
-    rep.heading("2. Finding the stiffness (sine sweep and power spectrum)")
     sw = ident["sweep"]
+    rep.heading("Modelling (workbook sec. 2)")
+    rep.heading("Procedure", 3)
+    rep.paragraph("Finding the stiffness (sec. 2.3.1): the goal is the joint's stiffness Ks, "
+                  "from the frequency at which the arm swings most.")
+    steps(rep, [f"The servo tracks a {sw['amplitude_deg']:g} deg sine sweep from "
+                f"{sw['start_Hz']:g} to {sw['stop_Hz']:g} Hz over {sw['duration_s']:g} s (a "
+                "stiff PD loop on θ), and the arm's deflection α is recorded (step 3).",
+                "The power spectrum of α (an FFT over a power-of-two length) peaks at the "
+                "natural frequency (steps 4-5).",
+                "The arm's inertia comes from the parallel-axis theorem, and Ks = Jarm ω_n² "
+                "(steps 6-7)."])
+    rep.paragraph("Model validation (sec. 2.3.2): the goal is to see whether the model "
+                  "represents the rig.")
+    steps(rep, [f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
+                "pulse go into the rig and the model at once (steps 9-13).",
+                "The measured and simulated θ and α are compared (steps 14-15)."])
+    rep.heading("Pre-lab questions (sec. 2.2)", 3)
+    model_prelab(ctx, J="J_{arm}", body="arm")
+    question(rep, "Question 8.", "The moment of inertia of the arm in terms of its lengths and "
+             "masses.")
+    rep.equation(eq.ARM_INERTIA[0])
+    answer(rep, f"The long arm (m1 = {used['m1']:g} kg, L1 = {used['L1']:g} m) turns about its "
+           f"end; the short arm (m2 = {used['m2']:g} kg, L2 = {used['L2']:g} m) about its "
+           f"centre, d12 = {used['d12']:g} m from the pivot: Jarm = {used['Jarm']:.4g} kg m².")
+    rep.heading("Results", 3)
     n1 = ctx.figure("sine_sweep", sweep_figure(ctx.runs["sine_sweep"]),
-                    caption=f"The servo tracks a {sw['amplitude_deg']:g} deg sine sweep from "
-                    f"{sw['start_Hz']:g} to {sw['stop_Hz']:g} Hz over {sw['duration_s']:g} s "
-                    "(PD loop on θ); the arm swings most where the sweep crosses its natural "
-                    "frequency.", alt="sine sweep")
+                    caption="Step 3: the servo tracks the sine sweep; the arm swings most where "
+                    "the sweep crosses its natural frequency.", alt="sine sweep")
     n2 = ctx.figure("power_spectrum", spectrum_figure(
         ctx.result.part("identification").result,
         true_frequency_Hz=true.get("natural_frequency_Hz")),
-        caption=f"Power spectrum of α from Figure {n1} (power-of-two FFT length, single-sided, "
-        "workbook sec. 2.1.6), with the highest peak marked.", alt="power spectrum")
+        caption=f"Step 4: power spectrum of α from Figure {n1}, with the highest peak marked.",
+        alt="power spectrum")
     rows = [["FFT length (samples in the record)", f"{ident['n_fft']} ({ident['n_samples']})", ""],
             ["frequency resolution", ident["resolution_Hz"], "Hz"],
             ["peak / median power in the band", ident["peak_to_median"], "-"],
@@ -97,159 +155,96 @@ def identification_section(ctx: ReportContext) -> None:
             ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
             ["arm inertia Jarm", ident["inertia_kg_m2"], "kg m^2"],
             ["stiffness Ks = Jarm ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"]]
+    truth = []
     if "Ks" in true:
+        truth = [len(rows), len(rows) + 1]
         rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
                  ["identification error in Ks",
                   100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
-    rep.table(["quantity", "value", "unit"], rows,
-              caption=f"Identification from the spectrum of Figure {n2}")
+    rep.table(["quantity", "value", "unit"], rows, truth_rows=truth,
+              caption=f"Steps 5-7: identification from the spectrum of Figure {n2}")
     rep.table(["peak", "frequency (Hz)", "frequency (rad/s)", "power (rad²)"],
               [[i + 1, p["frequency_Hz"], p["frequency_rad_s"], p["power"]]
                for i, p in enumerate(ident["peaks"])], caption="Highest peaks of the spectrum")
+    figs = validation_results(ctx, alpha_label=ARM_LABEL)
+    n_t1 = table1(ctx)
+    rep.heading("Analysis", 3)
+    rep.paragraph("The stiffness (steps 4-7). The power of a signal, its discrete estimate "
+                  "over the FFT's bins, and the stiffness from the peak:")
+    for latex in eq.POWER_SPECTRUM:
+        rep.equation(latex)
+    rep.paragraph(f"The highest peak lies at f_n = {ident['natural_frequency_Hz']:.4f} Hz (ω_n "
+                  f"= {ident['natural_frequency_rad_s']:.3f} rad/s), {ident['peak_to_median']:.0f}"
+                  " times the median power of the band; the damping is low, so the damped "
+                  "frequency the sweep finds is taken as ω_n (step 5). Ks = Jarm ω_n² = "
+                  f"{used['Jarm']:.4g} × {ident['natural_frequency_rad_s']:.3f}² = "
+                  f"{ident['stiffness_Nm_per_rad']:.4f} N m/rad. The resolution of "
+                  f"{1000 * ident['resolution_Hz']:.1f} mHz bounds the error of f_n, about "
+                  f"{100 * ident['resolution_Hz'] / ident['natural_frequency_Hz']:.1f} % of it "
+                  f"(twice that in Ks).")
+    model_analysis(ctx, table=n_t1)
+    validation_analysis(ctx, figs, [
+        "the rig's Coulomb friction on the load gear and the arm",
+        "a servo damping that differs from the catalog Beq"
+        + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true else ""),
+        "the springs' geometric nonlinearity", "encoder quantization"])
+    rep.heading("Conclusions", 3)
+    rep.paragraph(model_conclusion(val, body="arm"))
 
 
-def model_section(ctx: ReportContext) -> None:
-    """Sec. 3: the lumped model (workbook Table 1)."""
-    r, rep = ctx.results, ctx.report
-    model, ident, used = r["model"], r["identification"], r["parameters"]["used"]
-    rep.heading("3. Linear model")
-    rep.paragraph("States x = [θ, α, θ̇, α̇], input Vm (V), outputs θ and α; T = ½ Jeq θ̇² + "
-                  "½ Jarm (θ̇ + α̇)², V = ½ Ks α², motor torque of workbook 001 eq. 2.8.")
-    rep.table(["description", "symbol", "value", "unit"], [
-        ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
-        ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        *[["state-space matrix", k, matrix_mathml(model[k]), ""] for k in "ABCD"],
-        ["open-loop poles", "OL", _poles(model["open_loop_poles"]), "rad/s"],
-    ], caption="Workbook Table 1: modelling results", raw_cells=True)
-    rep.paragraph(f"The open-loop system is {model['stability']}; the controllability matrix has "
-                  f"rank {model['controllability_rank']} of 4.")
+#: Why a stage can miss a specification, for the conclusions.
+WHY = {"partial_state": "without the α and α̇ feedback nothing damps the arm's swing",
+       "full_state": "the rig has friction the design model lacks",
+       "simulation": "the placed poles do not meet the specification on the model itself"}
 
 
-def placement_section(ctx: ReportContext) -> None:
-    """Sec. 5: the companion-form pole placement, step by step."""
-    d, rep = ctx.results["design"], ctx.report
-    rep.heading("5. Pole placement (companion form)")
-    rep.paragraph("Convention: T = [B, AB, A²B, A³B]; Ā, B̄ the companion matrices of "
-                  "det(sI - A); Tc = T̄ their controllability matrix; W = Tc T⁻¹ (x̄ = W x); "
-                  "Kc = K̄ = desired minus open-loop coefficients; K = Kc W; u = K (x_d - x). "
-                  f"The gain agrees with scipy.signal.place_poles to "
-                  f"{d['reference_relative_difference']:.1e} (relative).")
-    spec = d["specification"]
-    rep.table(["description", "symbol", "value"], [
-        ["specification", "ζ, ω_n, p3, p4",
-         f"{spec['zeta']:g}, {spec['wn_rad_s']:g} rad/s, "
-         f"{', '.join(f'{p:g}' for p in spec['extra_poles'])}"],
-        ["desired poles", "DP", _poles(d["desired_poles"])],
-        ["desired characteristic polynomial", "", _polynomial(d["characteristic_polynomial"])],
-        ["open-loop characteristic polynomial", "", _polynomial(d["open_loop_polynomial"])],
-        ["controllability matrix", "T", matrix_mathml(d['T'])],
-        ["companion matrices", "Ā", matrix_mathml(d['A_companion'])],
-        ["", "B̄", matrix_mathml(np.reshape(d['B_companion'], (-1, 1)))],
-        ["companion controllability matrix", "Tc", matrix_mathml(d['Tc'])],
-        ["transformation matrix", "W", matrix_mathml(d['W'])],
-        ["companion gain", "Kc", f"[{', '.join(f'{v:.5g}' for v in d['Kc'])}]"],
-        ["control gain", "K", f"[{', '.join(f'{v:.5g}' for v in d['K'])}]"],
-        ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"])],
-    ], caption="Pole-placement steps (workbook sec. 3.2.3-3.2.5)", raw_cells=True)
+def _conclusions(ctx: ReportContext) -> None:
+    rep, r = ctx.report, ctx.results
+    rep.heading("Conclusions")
+    conclusions_table(rep, r, STAGE_TITLES, caption=f"workbook 001 sec. 3.1, ±"
+                      f"{r['config']['amplitude_deg']:g} deg square wave, "
+                      f"{r['simulation']['settling_band_percent']:g} % settling band")
+    missed = shortfalls(r, STAGE_TITLES)
+    if not missed:
+        rep.paragraph("Every specification is met in simulation and on the rig, with full- "
+                      "and partial-state feedback.")
+    for name, title, text in missed:
+        rep.paragraph(f"{title}: {text}. Why: {WHY.get(name, 'see its figure')}.")
+    d, _ = dw.study(ctx)
+    if d is not None:
+        rep.paragraph(f"The rig ran {d['implemented']['label']} "
+                      f"({d['implemented']['author']}).")
 
 
-def _polynomial(c) -> str:
-    return " + ".join(f"{v:.6g} s^{len(c) - 1 - i}" for i, v in enumerate(c))
-
-
-def tracking_section(ctx: ReportContext) -> None:
-    """Sec. 6: the tracking stages, the spec checks, full against partial, Table 2."""
-    r = ctx.results
-    lim_a = r["simulation"]["specs"]["deflection"]["limit"]
-    lim_v = r["simulation"]["specs"]["voltage"]["limit"]
-    amp = r["config"]["amplitude_deg"]
-    ctx.report.heading("6. Closed-loop tracking")
-    tracking_figures(
-        ctx, STAGE_TITLES,
-        lambda run, title: tracking_figure(run, title=title, deflection_limit_deg=lim_a,
-                                           voltage_limit_V=lim_v, alpha_label=ARM_LABEL),
-        lambda s: (f"tracking the +-{amp:g} deg square wave; ts {s['settling_time_s']:.3f} s, "
-                   f"PO {s['overshoot_percent']:.2f} %, |α|max "
-                   f"{s['max_abs_deflection_deg']:.2f} deg, |Vm|max "
-                   f"{s['max_abs_voltage_V']:.2f} V."))
-    spec_check_table(ctx, STAGE_TITLES)
-    ctx.figure("full_vs_partial", overlay_figure(
-        [("full-state", ctx.runs["full_state"], "#1f77b4"),
-         ("partial-state", ctx.runs["partial_state"], "#ff7f0e")],
-        title="Full- and partial-state feedback on the rig", deflection_limit_deg=lim_a,
-        alpha_label=ARM_LABEL),
-        caption="The placed gain with all four states, and with the α and α̇ gains set to "
-        "zero: without them nothing damps the arm's swing.", alt="full against partial")
-    _table2(ctx)
-
-
-def _table2(ctx: ReportContext) -> None:
-    r, d = ctx.results, ctx.results["design"]
-    t2 = [["<b>Pre-lab</b>", "", "", ""],
-          ["desired poles", "DP", _poles(d["desired_poles"]), "rad/s"],
-          ["companion gain", "Kc", f"[{', '.join(f'{v:.4g}' for v in d['Kc'])}]", ""],
-          ["<b>Control design</b>", "", "", ""],
-          ["transformation matrix", "W", matrix_mathml(d['W']), ""],
-          ["control gain", "K", f"[{', '.join(f'{v:.4g}' for v in d['K'])}]", ""],
-          ["closed-loop poles", "CLP", _poles(d["closed_loop_poles"]), "rad/s"]]
-    for title, st in (("Simulation", "simulation"),
-                      ("Implementation (rig, full state)", "full_state"),
-                      ("Implementation (rig, partial state)", "partial_state")):
-        s = r[st]
-        t2 += [[f"<b>{title}</b>", "", "", ""],
-               ["settling time", "ts", _num(s["settling_time_s"]), "s"],
-               ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
-               ["maximum deflection", "|α|max", _num(s["max_abs_deflection_deg"]), "deg"],
-               ["maximum voltage", "|Vm|max", _num(s["max_abs_voltage_V"]), "V"]]
-    ctx.report.table(["description", "symbol", "value", "unit"], t2,
-                     caption="Workbook Table 2: control results", raw_cells=True)
-
-
-def velocity_section(ctx: ReportContext) -> None:
-    """Sec. 7: the high-gain observer against the filtered derivative."""
-    ve = ctx.results.get("velocity_estimation")
-    if not ve:
-        return
-    ctx.report.heading("7. High-gain observer against the filtered derivative")
-    rows = [[label, _num(e["settling_time_s"]), _num(e["overshoot_percent"]),
-             _num(e["max_abs_deflection_deg"]), _num(e["max_abs_voltage_V"]),
-             _num(e["voltage_ripple_rms_V"])]
-            for label, e in (("high-gain observer (2nd order)", ve["observer"]),
-                             ("filtered derivative (1st order)", ve["filtered_derivative"]))]
-    ctx.report.table(["velocity estimate", "ts (s)", "PO (%)", "|α|max (deg)", "|Vm|max (V)",
-                      "Vm ripple RMS (V)"], rows,
-                     caption=f"Full-state feedback on the rig with both estimators at the same "
-                     f"bandwidth ({', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); "
-                     f"ripple: {ve['ripple_rule']}")
-    ctx.report.paragraph("Both estimators differentiate the encoder angles alike at low "
-                         "frequency, so the step metrics barely change; the observer's "
-                         "second-order roll-off passes less of the encoder's quantization steps "
-                         "to the motor voltage.", css_class="note")
+def notes_text(results) -> str:
+    """How the joint lab's numbers are measured."""
+    band = results["simulation"]["settling_band_percent"]
+    cut = results["config"]["observer_cutoff_rad_s"]
+    return (
+        "Step metrics are measured for each step of the square wave against the commanded "
+        f"level, with a {band:g} % band (workbook 001 sec. 3.1: the angle must settle within "
+        "4 % of its final value); the first step, from rest and half the size, is listed but "
+        "not counted. The voltage is the controller's demand before the ±10 V clip. The "
+        "velocities come from high-gain observers wc² s/(s² + 2ζ wc s + wc²) at "
+        f"{cut[0]:.0f} and {cut[1]:.0f} rad/s on the encoder angles, on the rig and in "
+        "simulation alike. The power spectrum removes the record's mean first, so that the "
+        "DC bin does not hide the resonance. Long, dense traces are drawn as a band (the "
+        "smallest and largest sample of each pixel column) around their mean.")
 
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
     """Assemble the report of a joint lab ``result`` and write its figures to ``figures_dir``."""
     ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
                                    hide_truth=hide_truth)
-    true = ctx.results["rig"].get("true_parameters", {})
-    used = ctx.results["parameters"]["used"]
     rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "
              "across the spring joint.")
-    summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook 001 sec. 3.1)")
-    parameters_table(ctx, heading="1. Parameters", notes=(
+    _objectives(ctx)
+    _modelling(ctx)
+    control_section(ctx)
+    _conclusions(ctx)
+    method_notes(ctx, "Method notes", notes_text(ctx.results))
+    parameters_table(ctx, heading="Design-model parameters", appendix=True, notes=(
         "Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab question 8). "
         "Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary Flexible Joint "
         "workbook, sec. 2.3.1; [RFJ-UM] ROTFLEX user manual.",))
-    identification_section(ctx)
-    model_section(ctx)
-    validation_section(
-        ctx, heading="4. Model validation", alpha_label=ARM_LABEL,
-        reasons=["the rig's Coulomb friction on the load gear and the arm",
-                 "a servo damping that differs from the catalog Beq"
-                 + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true
-                    else ""),
-                 "the springs' geometric nonlinearity", "encoder quantization"])
-    placement_section(ctx)
-    tracking_section(ctx)
-    velocity_section(ctx)
     return ctx.report

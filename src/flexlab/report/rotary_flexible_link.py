@@ -1,4 +1,12 @@
-"""The report of the Rotary Flexible Link lab, with the workbook's Tables 1 and 2."""
+"""The report of the Rotary Flexible Link lab, in the shape of workbook 000's template.
+
+Objectives; modelling (sec. 2) and control design (sec. 3), each with its procedure,
+pre-lab questions, results (the workbook's Tables 1 and 2 filled), analysis and
+conclusions; the vibration analysis of lab 003 (:mod:`flexlab.report.link_vibration`);
+the conclusions with every specification's verdict; method notes and parameters in the
+appendix.  The control design shows the student's work as the workbook teaches it
+(:mod:`flexlab.report.design_work`).
+"""
 
 from __future__ import annotations
 
@@ -6,90 +14,143 @@ from pathlib import Path
 
 import numpy as np
 
-from flexlab.plotting.figures import free_oscillation_figure, overlay_figure, tracking_figure
+from flexlab.plotting.figures import free_oscillation_figure
+from flexlab.report import design_work as dw
+from flexlab.report import equations as eq
 from flexlab.report.html import Report
+from flexlab.report.link_control import control_section
 from flexlab.report.link_vibration import add_sections
-from flexlab.report.sections import (
-    ReportContext,
-    method_notes,
-    parameters_table,
-    rig_note,
-    spec_check_table,
-    summary_table,
-    tracking_figures,
-    validation_section,
+from flexlab.report.rotary_sections import (
+    STAGE_TITLES,
+    model_analysis,
+    model_conclusion,
+    model_prelab,
+    table1,
+    validation_analysis,
+    validation_results,
 )
-from flexlab.report.text import matrix_mathml, poles_text
-from flexlab.report.text import table_value as _num
+from flexlab.report.sections import ReportContext, method_notes, parameters_table, rig_note
+from flexlab.report.workbook import (
+    answer,
+    conclusions_table,
+    objectives,
+    question,
+    shortfalls,
+    steps,
+)
 
-#: The tracking stages of the rotary labs and their titles.
-STAGE_TITLES = {"simulation": "Simulation on the model",
-                "full_state": "Rig, full-state feedback",
-                "partial_state": "Rig, partial-state feedback"}
+__all__ = ["STAGE_TITLES", "build", "notes_text", "validation_reasons"]
 
 SOURCES = ("Sources: [SRV02-UM] SRV02 rotary servo user manual; [WB000] Quanser Rotary "
            "Flexible Link workbook (student version), sec. 2.3.1; [LAB003] university "
            "Rotary Flexible Link lab (beam geometry); [QCFG] Quanser lab configuration "
            "scripts. See docs/parameters.md for where they disagree.")
 
+#: Every tracking stage the conclusions list (the re-tuned run when there is one).
+ALL_STAGES = {**STAGE_TITLES, "full_state_retuned": "Rig, re-tuned full-state feedback"}
 
-def identification_section(ctx: ReportContext) -> None:
-    """Sec. 2: the free oscillation, its peaks, and ``Ks``, ``Bl`` from them."""
-    r = ctx.results
-    ident, used = r["identification"], r["parameters"]["used"]
-    true = r["rig"].get("true_parameters", {})
-    ctx.report.heading("2. Finding the link stiffness (free oscillation)")
-    n_fig = ctx.figure("free_oscillation",
-                       free_oscillation_figure(ctx.runs["free_oscillation"], ident),
-                       caption="Link angle measured by the strain gauge while the servo is held "
-                       "and the link is bent and released. Triangles mark the positive peaks "
-                       "used; the dotted line is the rest offset removed before measuring.",
-                       alt="free oscillation of the link")
-    rows = [
-        ["peaks used (periods between them)", f"{len(ident['peak_times_s'])} "
-         f"({ident['n_periods']})", ""],
-        ["oscillation period T_osc", ident["period_s"], "s"],
-        ["log decrement (per period)", ident["log_decrement"], "-"],
-        ["damping ratio ζ", ident["damping_ratio"], "-"],
-        ["damped frequency ω_d", ident["damped_frequency_rad_s"], "rad/s"],
-        ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
-        ["link inertia Jl (rod about its end)", used["Jl"], "kg m^2"],
-        ["stiffness Ks = Jl ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"],
-        ["damping Bl = 2 ζ ω_n Jl", ident["damping_Nms_per_rad"], "N m s/rad"],
-    ]
+
+def _objectives(ctx: ReportContext) -> None:
+    ctx.report.heading("Objectives")
+    objectives(ctx.report, "The goal is to turn the servo to a commanded angle quickly while "
+               "keeping the flexible link from swinging. On the way:", [
+                   "model the servo and link with the Lagrange method and find the linear "
+                   "state-space model;",
+                   "measure the link's stiffness from a free oscillation and validate the "
+                   "model against the rig;",
+                   "design a state-feedback gain with LQR in simulation, as the workbook "
+                   "teaches it (the default weights, one weight at a time, Bryson's rule, "
+                   "tuning);",
+                   "run the gain on the rig, compare simulation and measurement, and see "
+                   "what partial-state feedback does;",
+                   "(lab 003) study the link's vibration: repeated free oscillations, bending "
+                   "modes and their shapes, bandwidth and stability margins."])
+
+
+def _ident_rows(ctx: ReportContext) -> tuple[list, list[int]]:
+    ident, used = ctx.results["identification"], ctx.results["parameters"]["used"]
+    true = ctx.results["rig"].get("true_parameters", {})
+    t, o = ident["peak_times_s"], ident["peak_values_rad"]
+    rows = [["peaks used n (periods between them)", f"{len(t)} ({ident['n_periods']})", ""],
+            ["time of the first peak t_1", t[0], "s"], ["time of the last peak t_n", t[-1], "s"],
+            ["first peak O_1 (from the rest offset)", float(np.degrees(o[0])), "deg"],
+            ["last peak O_n", float(np.degrees(o[-1])), "deg"],
+            ["oscillation period T_osc", ident["period_s"], "s"],
+            ["log decrement δ (per period)", ident["log_decrement"], "-"],
+            ["damping ratio ζ", ident["damping_ratio"], "-"],
+            ["damped frequency ω_d", ident["damped_frequency_rad_s"], "rad/s"],
+            ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
+            ["link inertia Jl (rod about its end)", used["Jl"], "kg m^2"],
+            ["stiffness Ks = Jl ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"],
+            ["damping Bl = 2 ζ ω_n Jl", ident["damping_Nms_per_rad"], "N m s/rad"]]
+    truth = []
     if "Ks" in true:
-        rows.append(["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"])
-        rows.append(["identification error in Ks",
-                     100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"])
-    ctx.report.table(["quantity", "value", "unit"], rows,
-                     caption=f"Identification from the record of Figure {n_fig}")
-    ctx.report.paragraph(
-        "The damping ratio uses ζ = 1/√(1 + (2π/δ)²), with the log decrement δ "
-        "counted per period between the chosen peaks (n peaks span n - 1 periods). "
-        + ("The identified Ks is used in the model; Bl is kept at 0 in the design model."
-           if ident.get("used_in_model") else
-           "Ks was set by the user, so the identified value is reported but not used."))
+        truth = [len(rows), len(rows) + 1]
+        rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
+                 ["identification error in Ks",
+                  100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
+    return rows, truth
 
 
-def model_section(ctx: ReportContext) -> None:
-    """Sec. 3: the lumped model, workbook Table 1, stability and controllability."""
-    r = ctx.results
-    model, ident, used = r["model"], r["identification"], r["parameters"]["used"]
-    ctx.report.heading("3. Linear model")
-    ctx.report.paragraph("States x = [θ, α, θ̇, α̇], input Vm (V), outputs θ and α. From the "
-                         "Lagrangian with T = ½ Jeq θ̇² + ½ Jl (θ̇ + α̇)² and V = ½ Ks α², with "
-                         "the motor torque of workbook eq. 2.9.")
-    t1 = ctx.report.table(["description", "symbol", "value", "unit"], [
-        ["natural frequency", "ω_n", ident["natural_frequency_rad_s"], "rad/s"],
-        ["stiffness", "Ks", used["Ks"], "N m/rad"],
-        *[["state-space matrix", k, matrix_mathml(model[k]), ""] for k in "ABCD"],
-        ["open-loop poles", "OL", poles_text(model["open_loop_poles"]), "rad/s"],
-    ], caption="Workbook Table 1: modelling results", raw_cells=True)
-    ctx.report.paragraph(
-        f"The open-loop system is {model['stability']} (one pole at the origin: the servo angle "
-        f"integrates its speed). The controllability matrix has rank "
-        f"{model['controllability_rank']} of 4, so the model is "
-        f"{'controllable' if model['controllable'] else 'not controllable'} (Table {t1}).")
+def _modelling(ctx: ReportContext) -> None:
+    rep, r = ctx.report, ctx.results
+    ident, used, val = r["identification"], r["parameters"]["used"], r["validation"]
+    cfg = r["config"]
+    rep.heading("Modelling (workbook sec. 2)")
+    rep.heading("Procedure", 3)
+    rep.paragraph("Finding the stiffness (sec. 2.3.1): the goal is the link's stiffness Ks, "
+                  "from the frequency at which it swings freely.")
+    steps(rep, ["The servo is held so that only the link moves.",
+                f"The link is bent and let go; its angle α is recorded for "
+                f"{cfg['free_oscillation_s']:g} s by the strain gauge.",
+                "The peaks of the decaying swing give the period and the log decrement, and "
+                "with the link's inertia Jl = ml Ll²/3, the stiffness."])
+    rep.paragraph("Model validation (sec. 2.3.2): the goal is to see whether the model "
+                  "represents the rig.")
+    steps(rep, [f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
+                "pulse are applied to the rig and, at the same time, to the model.",
+                "The measured and simulated θ and α are compared (fit percentages)."])
+    rep.heading("Pre-lab questions (sec. 2.2)", 3)
+    model_prelab(ctx, J="J_l", body="link")
+    question(rep, "Question 8.", "The natural frequency of a response whose first and fifth "
+             "peaks are at t1 = 1.12 s and t5 = 1.71 s (damped and undamped taken as equal).")
+    rep.equation(eq.period_with_numbers(1.12, 1.71, 4, last=5))
+    answer(rep, "Five peaks span four periods, so T = 0.1475 s and ω_n ≈ ω_d = 2π/T = "
+           f"{2 * np.pi / 0.1475:.1f} rad/s ({1 / 0.1475:.2f} Hz).")
+    rep.heading("Results", 3)
+    n_free = ctx.figure("free_oscillation",
+                        free_oscillation_figure(ctx.runs["free_oscillation"], ident),
+                        caption="Step 3: the link angle measured by the strain gauge while the "
+                        "servo is held and the link is bent and released. Triangles mark the "
+                        "positive peaks used; the dotted line is the rest offset removed before "
+                        "measuring.", alt="free oscillation of the link")
+    rows, truth = _ident_rows(ctx)
+    rep.table(["quantity", "value", "unit"], rows, truth_rows=truth,
+              caption=f"Steps 4-5: identification from the record of Figure {n_free}")
+    figs = validation_results(ctx, alpha_label="link angle α (deg)")
+    n_t1 = table1(ctx)
+    rep.heading("Analysis", 3)
+    rep.paragraph("The stiffness (steps 4-5). The free oscillation is a second-order system "
+                  "(the servo is held, so only the link moves); its peaks give the period and "
+                  "the decrement, and those the frequency and the damping:")
+    for latex in eq.FREE_OSCILLATION:
+        rep.equation(latex)
+    rep.paragraph(
+        f"Here n = {len(ident['peak_times_s'])} peaks span {ident['n_periods']} periods, so "
+        f"T_osc = {ident['period_s']:.4f} s and ω_d = {ident['damped_frequency_rad_s']:.3f} "
+        f"rad/s; δ = {ident['log_decrement']:.4f} (a least-squares line through ln O_k "
+        f"against k, which uses every peak), ζ = {ident['damping_ratio']:.4f} and ω_n = "
+        f"{ident['natural_frequency_rad_s']:.3f} rad/s. With Jl = ml Ll²/3 = "
+        f"{used['Jl']:.4g} kg m², Ks = Jl ω_n² = {ident['stiffness_Nm_per_rad']:.4f} N m/rad "
+        f"and Bl = 2ζω_n Jl = {ident['damping_Nms_per_rad']:.3g} N m s/rad. The damping is so "
+        "small that ω_d and ω_n agree to "
+        f"{100 * (ident['natural_frequency_rad_s'] / ident['damped_frequency_rad_s'] - 1):.3f} "
+        "%, as the workbook assumes (step 4). (Workbook 000 prints ζ = 1/√(1 + 2π²/δ), a slip; "
+        "the relation above is the correct one, as lab 003 has it.)")
+    model_analysis(ctx, table=n_t1)
+    validation_analysis(ctx, figs, validation_reasons(r))
+    rep.heading("Conclusions", 3)
+    rep.paragraph(model_conclusion(val, body="link"))
 
 
 def validation_reasons(results) -> list[str]:
@@ -99,110 +160,46 @@ def validation_reasons(results) -> list[str]:
     reasons = ["the servo's friction is not purely viscous: the rig has Coulomb friction and a "
                "viscous coefficient that differs from the workbook's Beq",
                "the link is a continuous beam with higher bending modes, which the one-spring "
-               "model leaves out", "the strain gauge adds noise, offset and quantization"]
+               "model leaves out", "the strain gauge adds noise, offset and quantization",
+               "the measured α is referred to its mean before the input starts (the gauge has "
+               "an offset of a few tenths of a degree before its trim)"]
     if "Beq" in true:
         reasons[0] += (f" (the twin's true Beq is {true['Beq']:.4f} against {used['Beq']:.4f} in "
                        "the model)")
     return reasons
 
 
-def design_section(ctx: ReportContext) -> None:
-    """Sec. 5: the LQR design and, when tuned, how the weights were found."""
-    d = ctx.results["design"]
-    ctx.report.heading("5. LQR design")
-    q_text = ", ".join(f"{v:g}" for v in np.diag(d["Q"]))
-    k_text = ", ".join(f"{k:.4g}" for k in d["K"])
-    ctx.report.paragraph(f"Control law {d['control_law']}. Q = diag({q_text}), R = "
-                         f"{d['R'][0][0]:g}. K = [{k_text}]. Closed-loop poles: "
-                         f"{poles_text(d['closed_loop_poles'])}.")
-    tuning = d.get("tuning")
-    if tuning:
-        worst = tuning.get("worst_case_over_family") or {}
-        rows = [["criterion", tuning.get("criterion", "")],
-                ["margin inside each limit", f"{100 * tuning.get('margin', 0):g} %"],
-                ["weight sets evaluated", tuning.get("candidates_evaluated", "")],
-                ["closed-loop runs simulated", tuning.get("simulated_runs", "")],
-                ["time taken", f"{_num(tuning.get('elapsed_s', 'nan')):.2f} s"
-                 if isinstance(tuning.get("elapsed_s"), float) else "n/a"],
-                ["plants the design must pass on", ", ".join(worst.get("plants", []))],
-                ["worst margin over those plants",
-                 f"{100 * worst['worst_margin']:.1f} % ({worst.get('worst_plant', '')})"
-                 if isinstance(worst.get("worst_margin"), float) else "n/a"]]
-        ctx.report.table(["tuning", "value"], rows,
-                         caption="Automatic tuning of the LQR weights in simulation "
-                         "(docs/tuning.md)")
-    ctx.report.paragraph(f"How the weights were chosen: "
-                         f"{d.get('weights', {}).get('rule', 'given by the user')}.")
+#: Why a stage can miss a specification, for the conclusions.
+WHY = {
+    "partial_state": "without the α and α̇ feedback nothing damps the link's swing, and the "
+                     "servo's settling waits for the ringing to die out",
+    "full_state": "the rig has friction and bending modes the design model lacks",
+    "full_state_retuned": "the re-tuned weights still met the tightened limits only in "
+                          "simulation",
+    "simulation": "the weights do not meet the specification on the model itself",
+}
 
 
-def _stage_caption(s: dict) -> str:
-    return (f"tracking the +-30 deg square wave. Settling time {s['settling_time_s']:.3f} s, "
-            f"overshoot {s['overshoot_percent']:.2f} %, largest |α| "
-            f"{s['max_abs_deflection_deg']:.2f} deg, largest |Vm| {s['max_abs_voltage_V']:.2f} V.")
-
-
-def tracking_section(ctx: ReportContext) -> None:
-    """Sec. 6: the three tracking stages, the spec checks, comparisons and Table 2."""
-    r, rep = ctx.results, ctx.report
-    limit_defl = r["simulation"]["specs"]["deflection"]["limit"]
-    limit_v = r["simulation"]["specs"]["voltage"]["limit"]
-    rep.heading("6. Closed-loop tracking")
-    tracking_figures(ctx, STAGE_TITLES,
-                     lambda run, title: tracking_figure(run, title=title,
-                                                        deflection_limit_deg=limit_defl,
-                                                        voltage_limit_V=limit_v),
-                     _stage_caption)
-    spec_check_table(ctx, STAGE_TITLES)
-    cmp1 = ctx.figure("simulation_vs_rig", overlay_figure(
-        [("simulation", ctx.runs["simulation"], "#2ca02c"),
-         ("rig, full-state", ctx.runs["full_state"], "#1f77b4")],
-        title="Simulated and measured closed-loop response", deflection_limit_deg=limit_defl),
-        caption="Simulation on the design model against the rig with the same gain.",
-        alt="simulation against rig")
-    cmp2 = ctx.figure("full_vs_partial", overlay_figure(
-        [("full-state", ctx.runs["full_state"], "#1f77b4"),
-         ("partial-state", ctx.runs["partial_state"], "#ff7f0e")],
-        title="Full- and partial-state feedback on the rig", deflection_limit_deg=limit_defl),
-        caption="The same LQR gain with all four states fed back, and with the link angle and "
-        "rate gains set to zero.", alt="full against partial")
-    sim, full, part = r["simulation"], r["full_state"], r["partial_state"]
-    key = "max_abs_deflection_deg"
-    rep.paragraph(
-        f"Simulation and rig (Figure {cmp1}): settling {sim['settling_time_s']:.3f} s simulated "
-        f"against {full['settling_time_s']:.3f} s measured; overshoot "
-        f"{sim['overshoot_percent']:.2f} % against {full['overshoot_percent']:.2f} %; largest "
-        f"link deflection {sim[key]:.2f} deg against {full[key]:.2f} deg. The rig's extra "
-        "friction and the unmodelled bending modes account for the difference."
-        if not (sim.get("stop_reason") or full.get("stop_reason")) else
-        "The simulation or the rig run did not complete; see the figures.")
-    if not (full.get("stop_reason") or part.get("stop_reason")):
-        ratio = part[key] / max(full[key], 1e-9)
-        rep.paragraph(
-            f"Full against partial-state feedback (Figure {cmp2}): without the α and α̇ "
-            f"feedback the link deflects up to {part[key]:.2f} deg, {ratio:.1f} times the "
-            f"{full[key]:.2f} deg of full-state feedback, and it keeps ringing after each step: "
-            "the controller no longer sees the link, so nothing damps its vibration except the "
-            "link's own small damping.")
-    _table2(ctx)
-
-
-def _table2(ctx: ReportContext) -> None:
-    r, d = ctx.results, ctx.results["design"]
-    q_text = ", ".join(f"{v:g}" for v in np.diag(d["Q"]))
-    k_text = ", ".join(f"{k:.4g}" for k in d["K"])
-    rows = []
-    for title, stage in (("LQR simulation", "simulation"),
-                         ("LQR implementation (rig)", "full_state")):
-        s = r[stage]
-        rows += [[f"<b>{title}</b>", "", "", ""],
-                 ["LQR weighting matrix", "Q", f"diag({q_text})", ""],
-                 ["", "R", f"{d['R'][0][0]:g}", ""],
-                 ["LQR gain", "K", f"[{k_text}]", ""],
-                 ["settling time", "ts", _num(s["settling_time_s"]), "s"],
-                 ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
-                 ["maximum deflection", "|α|max", _num(s["max_abs_deflection_deg"]), "deg"]]
-    ctx.report.table(["description", "symbol", "value", "unit"], rows,
-                     caption="Workbook Table 2: control results", raw_cells=True)
+def _conclusions(ctx: ReportContext) -> None:
+    rep, r = ctx.report, ctx.results
+    stages = {k: v for k, v in ALL_STAGES.items() if k in r}
+    rep.heading("Conclusions")
+    band = r["simulation"]["settling_band_percent"]
+    conclusions_table(rep, r, stages, caption=f"workbook sec. 3.1, ±"
+                      f"{r['config']['amplitude_deg']:g} deg square wave, {band:g} % settling "
+                      "band")
+    missed = shortfalls(r, stages)
+    if not missed:
+        rep.paragraph("Every specification is met in simulation and on the rig, with full- "
+                      "and partial-state feedback.")
+    for name, title, text in missed:
+        rep.paragraph(f"{title}: {text}. Why: {WHY.get(name, 'see its figure')}.")
+    d, _ = dw.study(ctx)
+    if d is not None:
+        rep.paragraph(f"The workbook's starting weights (Q = I, R = 1) "
+                      f"{'meet' if d['start']['all_specs_pass'] else 'do not meet'} the "
+                      "specifications; the design the rig ran came from "
+                      f"{d['implemented']['author']}.")
 
 
 def notes_text(results) -> str:
@@ -211,17 +208,21 @@ def notes_text(results) -> str:
     band = results["simulation"]["settling_band_percent"]
     return (
         "Step metrics are measured for each step of the square wave against the commanded "
-        "level, also for steps that start from -30 deg: settling time is the last exit from "
+        "level, also for steps that start from −30 deg: settling time is the last exit from "
         f"the {band:g} % band around the target, measured from the switching instant of the "
         "square wave (before the rate limiter); overshoot is the excursion past the target as "
-        "a percentage of the step size. The voltage is the controller's demand before the "
-        "+-10 V clip, so a design that would saturate fails. Velocities are obtained on the rig "
-        "and in simulation by the same filtered differentiation of the measured angles "
-        f"(cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ {cut[1]:.0f} rad/s). The α̇ filter is kept low "
-        "because the strain gauge sees the second bending mode strongly, and feeding it back at "
-        "high bandwidth destabilizes that mode. The link angle is zeroed on its first reading "
-        "of each run. The short voltage bursts on the rig are single encoder counts (0.088 deg) "
-        "differentiated by the θ̇ filter.")
+        "a percentage of the step size. The first step, from rest and half the size, is listed "
+        "but not counted. The voltage is the controller's demand before the ±10 V clip, so a "
+        "design that would saturate fails. Velocities are obtained on the rig and in "
+        "simulation by the same filtered differentiation of the measured angles (cut-offs: θ̇ "
+        f"{cut[0]:.0f} rad/s, α̇ {cut[1]:.0f} rad/s). The α̇ filter is kept low because the "
+        "strain gauge sees the second bending mode strongly, and feeding it back at high "
+        "bandwidth destabilizes that mode. The link angle is zeroed on its first reading of "
+        "each run. The short voltage bursts on the rig are single encoder counts (0.088 deg) "
+        "differentiated by the θ̇ filter; the figures draw such long, dense traces as a band "
+        "(the smallest and largest sample of each pixel column) around their mean. The design "
+        "study's responses are simulated on the identified model with the lab's own controller "
+        "(filtered derivatives, the gauge zeroed), exactly as the simulation stage.")
 
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
@@ -229,18 +230,12 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
     ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
                                    hide_truth=hide_truth)
     rig_note(ctx, "All angles are shown in degrees; computations use radians.")
-    summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook sec. 3.1)")
-    parameters_table(ctx, heading="1. Parameters", notes=(SOURCES,))
-    identification_section(ctx)
-    model_section(ctx)
-    validation_section(
-        ctx, heading="4. Model validation", alpha_label="link angle α (deg)",
-        reasons=validation_reasons(ctx.results),
-        offset_note="Before comparing, the measured α is referred to its mean over the rest "
-        "period before the input starts (the strain gauge has an offset of a few tenths of a "
-        "degree, as a real gauge module has before its offset is trimmed).")
-    design_section(ctx)
-    tracking_section(ctx)
+    _objectives(ctx)
+    _modelling(ctx)
+    control_section(ctx)
+    ctx.report.heading("Vibration analysis (lab 003)")
+    add_sections(ctx, level=3)
+    _conclusions(ctx)
     method_notes(ctx, "Method notes", notes_text(ctx.results))
-    add_sections(ctx, first_section=7)  # the vibration analysis of lab 003 (sections 7-11)
+    parameters_table(ctx, heading="Design-model parameters", notes=(SOURCES,), appendix=True)
     return ctx.report

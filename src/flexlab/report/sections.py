@@ -10,7 +10,7 @@ sections.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +49,8 @@ class ReportContext:
     figures_dir: Path
     result: Any = None
     renderer: Any = None
+    #: Figure numbers by role, for a later section to refer to an earlier figure.
+    figures_by_role: dict = field(default_factory=dict)
 
     @classmethod
     def for_result(cls, result, figures_dir: Path, *, renderer=None,
@@ -68,8 +70,9 @@ class ReportContext:
             results = redact(results)
             runs = {name: Run(run.time, run.signals, redact(run.meta))
                     for name, run in runs.items()}
-        return cls(Report(f"{result.lab.title} lab report", hide_truth=hide_truth), results,
-                   runs, Path(figures_dir), result, renderer)
+        report = Report(f"{result.lab.title} lab report", subtitle=result.lab.workbook,
+                        hide_truth=hide_truth, numbered=True)
+        return cls(report, results, runs, Path(figures_dir), result, renderer)
 
     def figure(self, name: str, figure, *, caption: str, alt: str) -> int:
         """Draw ``figure`` as ``fig<N>_<name>`` (PNG at 200 dpi and SVG in the figures
@@ -78,6 +81,7 @@ class ReportContext:
         file_name = f"fig{number}_{name}"
         drawn = (self.renderer.submit(figure, name=file_name) if self.renderer is not None
                  else render_figure(figure, name=file_name, folder=self.figures_dir))
+        figure.clear()  # drawn: free its artists now (a report holds a dozen figures)
         return self.report.figure(drawn, caption=caption, alt=alt)
 
 
@@ -101,12 +105,13 @@ def summary_table(ctx: ReportContext, stages: Mapping[str, str], *, caption: str
                      caption=caption, raw_cells=True)
 
 
-def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] = ()) -> int:
+def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] = (),
+                     appendix: bool = False) -> int:
     """The design model's parameters: nominal and used value, unit and source."""
     p = ctx.results["parameters"]
     used, nominal, units = p["used"], p["nominal"], p.get("units", {})
     rows = [[k, nominal[k], used[k], units.get(k, ""), p["sources"][k]] for k in used]
-    ctx.report.heading(heading)
+    ctx.report.heading(heading, appendix=appendix)
     n = ctx.report.table(["name", "nominal", "used in the model", "unit", "source"], rows,
                          caption="Design-model parameters (SI units)")
     for note in notes:
