@@ -146,3 +146,17 @@ def test_cli_identify_several_records(capsys, tmp_path, twin_runs):
                  "--json"]) == 0
     single = json.loads(capsys.readouterr().out)
     assert single["file"] == paths[0] and "records" not in single
+
+
+def test_the_compiled_mode_shape_run_logs_the_python_twins_states():
+    """The state log of a compiled sine run is the Python twin's, sample by sample."""
+    shapes = []
+    for compiled in (True, False):
+        rig = VirtualFlexibleLinkRig(seed=3, compiled=compiled)
+        shapes.append(lv.mode_shape_experiment(rig, mode=1, frequency_rad_s=20.0,
+                                               amplitude_V=1.0, duration_s=2.0, fit_s=1.0))
+        assert rig.true_state_log is None  # the log is switched off after the run
+    fast, slow = shapes
+    np.testing.assert_allclose(fast.run["alpha"], slow.run["alpha"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.measured, slow.measured, rtol=0, atol=1e-9)
+    assert fast.measured_nodes == pytest.approx(slow.measured_nodes, abs=1e-9)

@@ -217,22 +217,6 @@ def chirp_experiment(rig, *, chirp: Chirp = CHIRP, limit_rad: float | None = Non
     return ChirpResult(run, spec, peaks, chirp)
 
 
-class _ShapeRecorder(OpenLoop):
-    """An open-loop voltage that also logs the twin's true modal coordinates each sample."""
-
-    def __init__(self, voltage, rig) -> None:
-        super().__init__(voltage)
-        self.rig = rig
-        self.eta: list[np.ndarray] = []
-        self.theta: list[float] = []
-
-    def step(self, k, readings):
-        s = self.rig.true_state()
-        self.eta.append(s["modal_coordinates"])
-        self.theta.append(s["theta"])
-        return super().step(k, readings)
-
-
 def _nodes(x: np.ndarray, y: np.ndarray, start: float = 0.05) -> tuple[float, ...]:
     keep = x >= start
     x, y = x[keep], y[keep]
@@ -256,16 +240,22 @@ def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V
     its principal phase, normalized.  Returns ``None`` for a rig that cannot report its
     deflection (a real rig: the shape is then observed by eye, as in the lab).
     """
-    if not hasattr(rig, "true_state"):
+    if not hasattr(rig, "true_state_log"):
         return None
     dt = rig.sample_time_s
     t = sample_times(duration_s, dt)
-    rec = _ShapeRecorder(amplitude_V * np.sin(frequency_rad_s * t), rig)
     limits = SafetyLimits({"alpha": limit_rad}) if limit_rad else None
-    run = run_experiment(rig, rec, duration_s=duration_s, experiment="open_loop", limits=limits,
-                         meta={"stage": f"mode_shape_{mode}", "drive_frequency_rad_s":
-                               frequency_rad_s, "amplitude_V": amplitude_V})
-    eta = np.array(rec.eta)
+    rig.true_state_log = []
+    try:
+        run = run_experiment(rig, OpenLoop(amplitude_V * np.sin(frequency_rad_s * t)),
+                             duration_s=duration_s, experiment="open_loop", limits=limits,
+                             meta={"stage": f"mode_shape_{mode}", "drive_frequency_rad_s":
+                                   frequency_rad_s, "amplitude_V": amplitude_V})
+        states = np.array(rig.true_state_log)
+    finally:
+        rig.true_state_log = None
+    n_modes = (states.shape[1] - 2) // 2
+    eta, theta = states[:, 1:1 + n_modes], states[:, 0]
     tt = np.arange(eta.shape[0]) * dt
     periods = max(1, int(fit_s * frequency_rad_s / (2 * math.pi)))
     sel = tt >= tt[-1] - periods * 2 * math.pi / frequency_rad_s
@@ -273,7 +263,7 @@ def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V
                          np.ones(sel.sum())])
     coef = np.linalg.lstsq(X, eta[sel], rcond=None)[0]
     c = coef[0] - 1j * coef[1]  # complex modal amplitudes
-    th = np.linalg.lstsq(X, np.array(rec.theta)[sel], rcond=None)[0]
+    th = np.linalg.lstsq(X, theta[sel], rcond=None)[0]
     L = rig.true_parameters.Ll
     xs = np.linspace(0.0, 1.0, 401)
     roots = beam.clamped_free_roots(c.size)

@@ -24,7 +24,7 @@ from functools import lru_cache
 import numpy as np
 
 from flexlab.linear import LinearModel
-from flexlab.plants.lagrange import linearize_lagrangian
+from flexlab.plants.lagrange import SecondOrderForm, linearize_lagrangian
 
 STATES = ("x_c", "x_2", "x_c_dot", "x_2_dot")
 OUTPUTS = ("x_c", "x_2")
@@ -87,6 +87,33 @@ def _linearizer(input_kind: str):
     return linearize_lagrangian(lambda: _symbolic(input_kind))
 
 
+def second_order_form(params: Mapping[str, float], *, input: str = "voltage") -> SecondOrderForm:
+    """``M q'' + D q' + K q = F u`` of the Lagrangian above, in closed form.
+
+    ``M = diag(Mc, Mc2)``, ``D = diag(Beq + back-emf damping, Beq2)``,
+    ``K = Ks [[1, -1], [-1, 1]]``, ``F = [force gain, 0]`` (``[1, 0]`` and no back-emf
+    term for a force input): what the sympy derivation (:func:`equations`) gives, without
+    its cost at run time.
+
+    Examples
+    --------
+    >>> from flexlab.params.ip02 import linear_flexible_joint_nominal
+    >>> form = second_order_form(linear_flexible_joint_nominal(), input="force")
+    >>> form.F.ravel().tolist()
+    [1.0, 0.0]
+    """
+    p = params
+    if input == "force":
+        gain, emf = 1.0, 0.0
+    else:
+        gain, emf = force_gain(p), back_emf_damping(p)
+    ks = float(p["Ks"])
+    return SecondOrderForm(M=np.diag([float(p["Mc"]), float(p["Mc2"])]),
+                           D=np.diag([float(p["Beq"]) + emf, float(p["Beq2"])]),
+                           K=np.array([[ks, -ks], [-ks, ks]]),
+                           F=np.array([[float(gain)], [0.0]]))
+
+
 def equations(input_kind: str = "voltage"):
     """The Euler-Lagrange residuals (sympy), for display and checking."""
     return _linearizer(input_kind).equations
@@ -115,7 +142,7 @@ def linear_model(params: Mapping[str, float], *, input: str = "voltage") -> Line
     """
     if input not in ("voltage", "force"):
         raise ValueError(f"input must be 'voltage' or 'force'; got {input!r}")
-    A, B = _linearizer(input)(params).state_space()
+    A, B = second_order_form(params, input=input).state_space()
     return LinearModel(A, B, C_MATRIX, D_MATRIX, STATES, ("Vm" if input == "voltage" else "F_c",),
                        OUTPUTS, name="linear flexible joint")
 

@@ -19,8 +19,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from functools import lru_cache
 
+import numpy as np
+
 from flexlab.linear import LinearModel
-from flexlab.plants.lagrange import linearize_lagrangian
+from flexlab.plants.lagrange import SecondOrderForm, linearize_lagrangian
 
 STATES = ("theta", "alpha", "theta_dot", "alpha_dot")
 OUTPUTS = ("theta", "alpha")
@@ -52,8 +54,41 @@ def _symbolic(input_kind: str, inertia: str, damping: str):
 
 @lru_cache(maxsize=8)
 def linearizer(input_kind: str, inertia: str, damping: str):
-    """The cached numeric linearizer for one naming of the body's inertia and damping."""
+    """The numeric linearizer derived in sympy from the Lagrangian (cached).
+
+    It is the reference :func:`second_order_form` is checked against, and it gives the
+    symbolic equations (``linearizer(...).equations``).
+    """
     return linearize_lagrangian(lambda: _symbolic(input_kind, inertia, damping))
+
+
+def second_order_form(params: Mapping[str, float], *, input: str, inertia: str,
+                      damping: str) -> SecondOrderForm:
+    """``M q'' + D q' + K q = F u`` of the Lagrangian above, in closed form.
+
+    ``M = [[Jeq + J, J], [J, J]]``, ``D = diag(Beq + g Kg km, B)``, ``K = diag(0, Ks)``,
+    ``F = [g, 0]`` with ``g = eta_g Kg eta_m kt / Rm`` for a voltage input (``g = 1``,
+    no back-emf term, for a torque input): what :func:`linearizer` derives symbolically,
+    without the cost of sympy at run time.
+
+    Examples
+    --------
+    >>> form = second_order_form({"Jeq": 2e-3, "J": 1e-3, "Ks": 1.0, "Beq": 4e-3, "B": 0.0},
+    ...                          input="torque", inertia="J", damping="B")
+    >>> form.M.tolist()
+    [[0.003, 0.001], [0.001, 0.001]]
+    """
+    p = params
+    J, Jeq = float(p[inertia]), float(p["Jeq"])
+    if input == "torque":
+        gain, emf = 1.0, 0.0
+    else:
+        gain = p["eta_g"] * p["Kg"] * p["eta_m"] * p["kt"] / p["Rm"]
+        emf = gain * p["Kg"] * p["km"]
+    return SecondOrderForm(M=np.array([[Jeq + J, J], [J, J]]),
+                           D=np.array([[float(p["Beq"]) + emf, 0.0], [0.0, float(p[damping])]]),
+                           K=np.array([[0.0, 0.0], [0.0, float(p["Ks"])]]),
+                           F=np.array([[float(gain)], [0.0]]))
 
 
 def linear_model(params: Mapping[str, float], *, input: str, inertia: str, damping: str,
@@ -61,6 +96,7 @@ def linear_model(params: Mapping[str, float], *, input: str, inertia: str, dampi
     """Linear state-space model with voltage (``Vm``, V) or torque (``tau``, N*m) input."""
     if input not in ("voltage", "torque"):
         raise ValueError(f"input must be 'voltage' or 'torque'; got {input!r}")
-    A, B = linearizer(input, inertia, damping)(params).state_space()
+    A, B = second_order_form(params, input=input, inertia=inertia,
+                             damping=damping).state_space()
     return LinearModel(A, B, C_MATRIX, D_MATRIX, STATES, ("Vm" if input == "voltage" else "tau",),
                        OUTPUTS, name=name)

@@ -174,8 +174,10 @@ def run_on_twin(rig: Any, form: LinearControllerForm, n_samples: int,
     try:
         if kind == "link":
             noise = rig.noise_values(n)[None, :]
+            log = getattr(rig, "true_state_log", None)
+            rec_x = np.zeros((n if log is not None else 0, x.size))
             call_compiled(twin_link.link_run, P, E, F, _NO_METRICS, x, noise, n, limit, rec_y,
-                          rec_u, rec_a, rec_s, mout, res, key="twin_link")
+                          rec_u, rec_a, rec_s, rec_x, mout, res, key="twin_link")
         elif kind == "joint":
             call_compiled(twin_joint.joint_run, P, F, _NO_METRICS, x, n, limit, rec_y, rec_u,
                           rec_a, rec_s, mout, res, key="twin_joint")
@@ -190,6 +192,8 @@ def run_on_twin(rig: Any, form: LinearControllerForm, n_samples: int,
     elapsed = time.perf_counter() - t0
     done, stop, stop_kind = (int(v) for v in res[0])
     waits = n if stop < 0 else stop
+    if kind == "link" and getattr(rig, "true_state_log", None) is not None:
+        rig.true_state_log.extend(rec_x[:waits])
     _write_back(rig, x, waits, hits, done)
     zeros = {form.positions[i]: float(rec_y[0, F.pos[i]])
              for i in range(len(form.positions)) if form.zero_at_start[i]}

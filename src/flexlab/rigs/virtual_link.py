@@ -177,6 +177,10 @@ class VirtualFlexibleLinkRig:
         self._noise_ahead: list[np.ndarray] = []  # blocks drawn for a compiled run, not yet used
         #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
         self.compiled = bool(compiled)
+        #: Set to a list to log the simulated state (the layout of :meth:`linear_matrices`:
+        #: ``theta``, the modal coordinates, their rates) at every sample, before the
+        #: step; an analysis extra no controller sees, kept by compiled runs too.
+        self.true_state_log: list[np.ndarray] | None = None
         self.experiment = "closed_loop"
         self._reset()
 
@@ -373,6 +377,8 @@ class VirtualFlexibleLinkRig:
 
     def wait(self) -> None:
         """Advance the simulation by exactly one sample period."""
+        if self.true_state_log is not None:
+            self.true_state_log.append(self._x.copy())
         k = self._k + 1
         if self._broken or not math.isfinite(self.voltage_V):
             # A non-finite state stays non-finite; skip the arithmetic (and its warnings).

@@ -156,7 +156,7 @@ def link_advance(P, v, E, k_next, x, applied, work, torques):  # pragma: no cove
 
 @jit()
 def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a, rec_s,
-              mout, run, res):  # pragma: no cover - compiled
+              rec_x, mout, run, res):  # pragma: no cover - compiled
     # one experiment: read, check, control, clip, record, advance (run_experiment's order)
     p, m = F.pos.shape[0], F.A.shape[1]
     ny = 2
@@ -177,22 +177,25 @@ def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a
         if kind:
             done, stop = k + 1, k
             break
+        if rec_x.shape[0] > 0:  # the rig's true-state log: the state before the step
+            rec_x[k, :] = x
         link_advance(P, v, E, E.first_sample + k + 1, x, ap, work, torques)
     metrics_close(acc, state, mout, run)
     res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
 
 
 @jit()
-def link_run(P, E, F, M, x, noise, n, limit, rec_y, rec_u, rec_a, rec_s, mout, res
+def link_run(P, E, F, M, x, noise, n, limit, rec_y, rec_u, rec_a, rec_s, rec_x, mout, res
              ):  # pragma: no cover - compiled
     """One recorded experiment of variant 0 with controller 0; ``x`` is updated in place.
 
     ``limit`` holds the two readings' limits and, last, the voltage clip; ``res[0]``
     receives ``(samples run, stop sample or -1, stop kind)`` (1: a reading broke a
-    limit or was not finite, 2: the demand was not finite).
+    limit or was not finite, 2: the demand was not finite).  ``rec_x (n, states)``
+    receives the state before each step (shape ``(0, states)``: not kept).
     """
     _link_one(P, E, F, M, 0, 0, x, noise, 0, n, limit, True, rec_y, rec_u, rec_a, rec_s,
-              mout, 0, res)
+              rec_x, mout, 0, res)
 
 
 #: Runs stepped together by the batch kernel: their friction recurrences (a chain of
