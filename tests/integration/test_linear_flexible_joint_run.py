@@ -107,8 +107,8 @@ def test_data_files_and_report(lab_run):
     header = (out / "data" / "lqr_rig.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,x_c_m,x_2_m,x_d_m")
     html = (out / "report.html").read_text()
-    for text in ("Ks = Mc2 ω_n²", "observability with C2", "Disturbance rejection",
-                 "Lab steps 17-18"):
+    for text in ("Ks = Mc2 ω_n²", "observability with C2", "Steps 20-21", "Steps 17-18",
+                 "Step 8: the tuning trends", "Knowledge test", "simulated and actual"):
         assert text in html
     assert len(list((out / "figures").glob("*.png"))) == 7
 

@@ -66,6 +66,31 @@ def test_default_design_meets_every_spec_in_simulation_and_on_the_rig(lab_run):
     assert r["full_state"]["specs"]["voltage"]["limit"] == 10.0
 
 
+def test_results_hold_the_workbook_start_q_i_r_1_designed_on_the_identified_model(lab_run):
+    """Workbook 000 sec. 3.4.1 step 1: the gain of Q = I, R = 1 on this run's model, checked
+    against the Riccati equation solved here from results.json's own A and B."""
+    import scipy.linalg
+
+    _, r = lab_run
+    start = r["design_study"]["start"]
+    assert start["Q_diagonal"] == [1.0, 1.0, 1.0, 1.0] and start["R"] == 1.0
+    A, B = np.array(r["model"]["A"]), np.array(r["model"]["B"])
+    assert A[2][1] == pytest.approx(r["identification"]["stiffness_Nm_per_rad"] / 2.08e-3)
+    P = scipy.linalg.solve_continuous_are(A, B, np.eye(4), np.eye(1))
+    assert start["K"] == pytest.approx((B.T @ P).ravel().tolist(), rel=1e-8)
+    def ordered(poles):
+        return sorted(poles, key=lambda p: (round(p.real, 6), p.imag))
+
+    poles = np.linalg.eigvals(A - B @ np.array([start["K"]]))
+    shown = [complex(a, b) for a, b in start["closed_loop_poles"]]
+    assert np.allclose(ordered(poles), ordered(shown))
+    assert start["all_specs_pass"] is False  # too slow, as the workbook warns
+    d = r["design_study"]
+    assert {v["knob"] for v in d["variations"]} == {"q1", "q2", "q3", "q4", "r"}
+    assert d["tuning"]["met"] and d["implemented"]["author"] == "flexlab's automatic tuner"
+    assert d["retune"]["needed"] is False  # the rig met every spec with the first design
+
+
 def test_partial_state_feedback_deflects_the_link_more(lab_run):
     _, r = lab_run
     full = r["full_state"]["max_abs_deflection_deg"]

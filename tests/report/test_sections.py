@@ -6,13 +6,9 @@ import numpy as np
 import pytest
 
 from flexlab.report.html import Report
-from flexlab.report.sections import (
-    ReportContext,
-    parameters_table,
-    spec_check_table,
-    summary_table,
-    validation_section,
-)
+from flexlab.report.rotary_sections import validation_analysis, validation_results
+from flexlab.report.sections import ReportContext, parameters_table
+from flexlab.report.workbook import conclusions_table, margin_text, shortfalls
 from flexlab.runs import Run
 
 
@@ -101,22 +97,30 @@ def test_parameter_table_shows_nominal_and_used_in_their_columns():
     assert ks[1:3] == ["1.12", "1.266"]  # nominal first: swapping the columns fails here
 
 
-def test_summary_and_spec_tables_follow_the_stage_verdicts():
+def test_conclusions_table_follows_the_stage_verdicts_and_says_by_how_much():
     results = {**RESULTS, "simulation": _stage(0.41, 1.5, 3.2, (True, True)),
                "full_state": _stage(0.62, 2.0, 11.5, (False, False))}
     stages = {"simulation": "Simulation", "full_state": "Rig"}
-    ctx = _ctx(results)
-    summary_table(ctx, stages, caption="Specifications met")
-    spec_check_table(ctx, stages)
-    summary, checks = tables(ctx.report.to_html())
-    assert summary["header"] == ["experiment", "Settling time", "Voltage"]
-    assert summary["rows"] == [["Simulation", "pass", "pass"], ["Rig", "FAIL", "FAIL"]]
-    assert "2 % settling band; worst case over 3 steps" in checks["caption"]
+    rep = Report("t")
+    conclusions_table(rep, results, stages, caption="2 % band")
+    (checks,) = tables(rep.to_html())
+    assert checks["caption"].endswith("Specification checks (2 % band)")
+    assert checks["header"] == ["experiment", "specification", "limit", "value", "verdict",
+                                "margin"]
     by = {(r[0], r[1]): r for r in checks["rows"]}
     assert _number(by["Rig", "Settling time"][3]) == pytest.approx(0.62)
-    assert _number(by["Rig", "Voltage"][3]) == pytest.approx(11.5)
-    assert by["Rig", "Voltage"][2] == "<= 10 V" and by["Rig", "Voltage"][4] == "FAIL"
-    assert by["Simulation", "Voltage"][4] == "pass"
+    assert by["Rig", "Voltage"][2] == "≤ 10 V" and by["Rig", "Voltage"][4] == "FAIL"
+    assert by["Rig", "Voltage"][5] == "over by 1.5 V (15 %)"
+    assert by["Rig", "Settling time"][5] == "over by 0.12 s (24 %)"
+    assert by["Simulation", "Settling time"][5] == "0.09 s to spare (18 %)"
+    assert shortfalls(results, stages) == [
+        ("full_state", "Rig", "settling time over by 0.12 s (24 %)"),
+        ("full_state", "Rig", "voltage over by 1.5 V (15 %)")]
+
+
+def test_margin_of_a_value_not_measured():
+    spec = {"limit": 0.5, "value": float("inf"), "unit": "s", "pass": False}
+    assert margin_text(spec) == "not measured"
 
 
 def test_validation_section_tabulates_each_input_and_embeds_two_figures(tmp_path):
@@ -127,13 +131,15 @@ def test_validation_section_tabulates_each_input_and_embeds_two_figures(tmp_path
         "step": {"input_V": 1.0, "fit_percent_theta": 55.3, "fit_percent_alpha": 83.1},
         "pulse": {"input_V": 3.0, "fit_percent_theta": 65.2, "fit_percent_alpha": "nan"}}}
     ctx = _ctx(results, {"validation_step": run, "validation_pulse": run}, tmp_path)
-    validation_section(ctx, heading="4. Model validation", alpha_label="α (deg)",
-                       reasons=["friction", "modes"])
+    ctx.report.heading("Results")
+    figures = validation_results(ctx, alpha_label="α (deg)")
+    validation_analysis(ctx, figures, ["friction", "modes"])
     html = ctx.report.to_html()
     (t,) = tables(html)
     assert t["rows"] == [["step", "55.3", "83.1"], ["pulse", "65.2", "nan"]]
     assert "Fit: θ 55.3 %, α 83.1 %" in html and "Fit: θ 65.2 %, α nan %" in html
-    assert "(Figures 1-2): friction; modes." in html
+    assert "servo angle with a fit of at least 55.3 % (poor)" in html
+    assert "Figures 1-2). Step 15, why they differ: friction; modes." in html
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "fig1_validation_step.png", "fig1_validation_step.svg", "fig2_validation_pulse.png",
         "fig2_validation_pulse.svg"]

@@ -46,7 +46,7 @@ from flexlab.tracking import TrackingSetup, TrackingStage
 
 __all__ = ["DesignCase", "DesignStudy", "RigRetune", "TuningLog", "TuningStep", "Variation",
            "design_study", "one_at_a_time", "rehydrate_study", "retune_on_rig",
-           "simulate_case", "worst_margin"]
+           "simulate_case", "vary_each", "worst_margin"]
 
 #: Margin inside every limit the one-at-a-time tuning stops at (5 %: a student stops when
 #: the specifications are met with a little to spare; flexlab's own tuner keeps 10 %).
@@ -376,8 +376,10 @@ def one_at_a_time(lab, params, start: DesignCase, *, setup: TrackingSetup,
 
 
 # --- the study --------------------------------------------------------------------------------
-def _variations(lab, params, base: DesignCase, *, setup: TrackingSetup, knobs: Sequence[str],
-                values_of: Mapping[str, Sequence[float]]) -> tuple[Variation, ...]:
+def vary_each(lab, params, base: DesignCase, *, setup: TrackingSetup, knobs: Sequence[str],
+              values_of: Mapping[str, Sequence[float]]) -> tuple[Variation, ...]:
+    """Each knob of ``knobs`` moved alone from ``base``: a weight up and down by a decade
+    (raised to 1 from 0), another knob doubled and halved, or ``values_of[knob]``."""
     space = lab.design_space()
     out = []
     for name in knobs:
@@ -461,7 +463,7 @@ def design_study(lab, params, *, setup: TrackingSetup, implemented: TrackingStag
                       space.check({**implemented_values, **fixed}), made, implemented,
                       from_gain=gain is not None)
     base = impl if variations_around == "implemented" else start
-    variations = _variations(lab, params, base, setup=setup, knobs=knobs,
+    variations = vary_each(lab, params, base, setup=setup, knobs=knobs,
                              values_of=variation_values or {})
     bryson, maxima = None, dict(space.bryson_maxima or {})
     if maxima:
@@ -490,7 +492,7 @@ def retune_on_rig(lab, params, study: DesignStudy, *, simulated: TrackingStage,
     gain (``limit - max(0, measured - simulated)``); the implemented design is tuned one
     knob at a time against the tightened limits; ``run_on_rig(gain)`` runs the result.
     """
-    failed = [k for k, v in measured.specs.items() if not v.passed]
+    failed = [v.spec.label.lower() for v in measured.specs.values() if not v.passed]
     if not failed:
         return RigRetune(False, "every specification was met on the rig with the first "
                                 "design, so no re-tuning was needed (workbook 000 sec. "

@@ -26,9 +26,9 @@ from flexlab.report.text import poles_text as _poles
 from flexlab.report.workbook import (
     answer,
     conclusions_table,
+    missed_paragraphs,
     objectives,
     question,
-    shortfalls,
     steps,
 )
 from flexlab.runs import Run
@@ -225,11 +225,8 @@ def _conclusions(ctx: ReportContext) -> None:
     conclusions_table(rep, r, STAGES, caption=f"lab sec. 5, ±{r['config']['amplitude_mm']:g} "
                       f"mm square wave at {r['config']['frequency_Hz']:g} Hz, "
                       f"{r['simulation']['settling_band_percent']:g} % band")
-    missed = shortfalls(r, STAGES)
-    if not missed:
-        rep.paragraph("Every specification is met in simulation and on the rig.")
-    for name, title, text in missed:
-        rep.paragraph(f"{title}: {text}. Why: {WHY.get(name, 'see its figure')}.")
+    missed_paragraphs(rep, r, STAGES, WHY,
+                      all_met="Every specification is met in simulation and on the rig.")
 
 
 def notes_text(results) -> str:

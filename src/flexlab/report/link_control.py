@@ -25,7 +25,7 @@ from flexlab.report.text import as_number, poles_text
 from flexlab.report.text import table_value as _num
 from flexlab.report.workbook import answer, question, specifications_list, steps
 
-__all__ = ["control_section", "gain_trends"]
+__all__ = ["control_section", "effects", "gain_trends"]
 
 ALPHA = "link angle α (deg)"
 
@@ -49,6 +49,49 @@ def gain_trends(d: Mapping[str, Any], states: list[str]) -> list[str]:
                    f"error left at the end of each step goes from {e0:.2f} to {e1:.2f} deg and "
                    f"the largest |α| from {base['max_abs_deflection_deg']:.2f} to "
                    f"{v['max_abs_deflection_deg']:.2f} deg")
+    return out
+
+
+#: What each knob of the link weighs, for people.
+WEIGHS = {"q1": "q1 (the servo angle)", "q2": "q2 (the deflection)",
+          "q3": "q3 (the servo's speed)", "q4": "q4 (the link's rate)", "r": "R (the voltage)"}
+
+
+def effects(d: Mapping[str, Any]) -> list[str]:
+    """What raising each knob ten-fold did to the response, from the study's numbers.
+
+    Examples
+    --------
+    >>> base = {"steady_state_error_deg": 10.0, "max_abs_deflection_deg": 1.0,
+    ...         "max_abs_voltage_V": 0.5}
+    >>> up = {"knob": "q1", "direction": "up", "steady_state_error_deg": 2.0,
+    ...       "max_abs_deflection_deg": 2.0, "max_abs_voltage_V": 1.5}
+    >>> print(effects({"start": base, "variations": [up]})[0])  # doctest: +NORMALIZE_WHITESPACE
+    q1 (the servo angle) brings θ closer to each level (error 10.0 → 2.0 deg), with more
+    swing (|α|max 1.00 → 2.00 deg) and more voltage (|Vm|max 0.50 → 1.50 V)
+    """
+    base, out = d["start"], []
+
+    def change(key, a, b, more, less, unit, digits):
+        if abs(b - a) <= 0.05 * max(abs(a), 1e-9):
+            return None
+        return f"{more if b > a else less} ({key} {a:.{digits}f} → {b:.{digits}f} {unit})"
+
+    e0 = abs(as_number(base["steady_state_error_deg"]))
+    for v in d["variations"]:
+        if v["direction"] != "up":
+            continue
+        e1 = abs(as_number(v["steady_state_error_deg"]))
+        lead = ("leaves θ about where it was" if abs(e1 - e0) <= 0.05 * max(e0, 1e-9) else
+                f"brings θ closer to each level (error {e0:.1f} → {e1:.1f} deg)" if e1 < e0
+                else f"leaves θ further from each level (error {e0:.1f} → {e1:.1f} deg)")
+        rest = [c for c in (
+            change("|α|max", base["max_abs_deflection_deg"], v["max_abs_deflection_deg"],
+                   "more swing", "less swing", "deg", 2),
+            change("|Vm|max", base["max_abs_voltage_V"], v["max_abs_voltage_V"],
+                   "more voltage", "less voltage", "V", 2)) if c]
+        out.append(f"{WEIGHS.get(v['knob'], v['knob'])} {lead}"
+                   + (", with " + " and ".join(rest) if rest else ""))
     return out
 
 
@@ -234,10 +277,7 @@ def _analysis(ctx: ReportContext, nums: Mapping[str, int]) -> None:
             "Step 4, the effect of each weight: with Q = I, R = 1 the gain is small (K = "
             f"{dw.gain_text(start, 3)}) and θ creeps toward each new level, still "
             f"{abs(as_number(start['steady_state_error_deg'])):.1f} deg short at the end of a "
-            "step. Raising q1 (the angle) speeds the servo most; raising q2 (the deflection) "
-            "barely changes anything at this scale, because α stays small; raising q3 (the "
-            "servo's speed) slows the servo; raising q4 (the link's rate) damps the swing; "
-            "raising R scales every gain down. The small multiples show the same.")
+            "step. Ten times more weight on " + "; on ".join(effects(d)) + ".")
         if t:
             res = t["result"]
             rep.paragraph(

@@ -35,9 +35,9 @@ from flexlab.report.sections import ReportContext, method_notes, parameters_tabl
 from flexlab.report.workbook import (
     answer,
     conclusions_table,
+    missed_paragraphs,
     objectives,
     question,
-    shortfalls,
     steps,
 )
 from flexlab.units import DEG_PER_RAD
@@ -204,12 +204,9 @@ def _conclusions(ctx: ReportContext) -> None:
     conclusions_table(rep, r, STAGE_TITLES, caption=f"workbook 001 sec. 3.1, ±"
                       f"{r['config']['amplitude_deg']:g} deg square wave, "
                       f"{r['simulation']['settling_band_percent']:g} % settling band")
-    missed = shortfalls(r, STAGE_TITLES)
-    if not missed:
-        rep.paragraph("Every specification is met in simulation and on the rig, with full- "
+    missed_paragraphs(rep, r, STAGE_TITLES, WHY,
+                      all_met="Every specification is met in simulation and on the rig, with full- "
                       "and partial-state feedback.")
-    for name, title, text in missed:
-        rep.paragraph(f"{title}: {text}. Why: {WHY.get(name, 'see its figure')}.")
     d, _ = dw.study(ctx)
     if d is not None:
         rep.paragraph(f"The rig ran {d['implemented']['label']} "

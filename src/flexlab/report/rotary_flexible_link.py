@@ -33,9 +33,9 @@ from flexlab.report.sections import ReportContext, method_notes, parameters_tabl
 from flexlab.report.workbook import (
     answer,
     conclusions_table,
+    missed_paragraphs,
     objectives,
     question,
-    shortfalls,
     steps,
 )
 
@@ -188,12 +188,9 @@ def _conclusions(ctx: ReportContext) -> None:
     conclusions_table(rep, r, stages, caption=f"workbook sec. 3.1, ±"
                       f"{r['config']['amplitude_deg']:g} deg square wave, {band:g} % settling "
                       "band")
-    missed = shortfalls(r, stages)
-    if not missed:
-        rep.paragraph("Every specification is met in simulation and on the rig, with full- "
+    missed_paragraphs(rep, r, stages, WHY,
+                      all_met="Every specification is met in simulation and on the rig, with full- "
                       "and partial-state feedback.")
-    for name, title, text in missed:
-        rep.paragraph(f"{title}: {text}. Why: {WHY.get(name, 'see its figure')}.")
     d, _ = dw.study(ctx)
     if d is not None:
         rep.paragraph(f"The workbook's starting weights (Q = I, R = 1) "

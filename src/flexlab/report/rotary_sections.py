@@ -8,6 +8,7 @@ what differs (the body's inertia symbol, the deflection's label) as arguments.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -15,10 +16,10 @@ import numpy as np
 from flexlab.plotting.figures import overlay_figure, tracking_figure, validation_figure
 from flexlab.report import equations as eq
 from flexlab.report.sections import ReportContext, tracking_figures
-from flexlab.report.text import fixed, matrix_mathml, poles_text
+from flexlab.report.text import as_number, fixed, matrix_mathml, poles_text
 from flexlab.report.workbook import answer, question
 
-__all__ = ["STAGE_TITLES", "fit_quality", "least_damped", "model_analysis",
+__all__ = ["STAGE_TITLES", "fit_quality", "least_damped", "model_analysis", "worst_fit",
            "model_conclusion", "model_prelab",
            "partial_state_analysis", "stage_caption", "table1", "tracking_results",
            "validation_analysis", "validation_results"]
@@ -127,15 +128,23 @@ def validation_results(ctx: ReportContext, *, alpha_label: str) -> list[int]:
 
 def fit_quality(percent: float) -> str:
     """``"close"``, ``"fair"`` or ``"poor"`` for a fit percentage (90 and 70 the bounds)."""
+    if not math.isfinite(percent):
+        return "not measured"
     return "close" if percent >= 90 else "fair" if percent >= 70 else "poor"
+
+
+def worst_fit(val: Mapping, key: str) -> float:
+    """The smaller fit of the step and the pulse (``nan`` when neither is a number)."""
+    fits = [as_number(val[n][key]) for n in ("step", "pulse")]
+    fits = [f for f in fits if isinstance(f, (int, float)) and math.isfinite(f)]
+    return min(fits) if fits else math.nan
 
 
 def validation_analysis(ctx: ReportContext, figures: Sequence[int], reasons: Sequence[str]
                         ) -> None:
     """Steps 14-15: how well the model represents the rig, and why it does not exactly."""
     val = ctx.results["validation"]
-    th = min(val[n]["fit_percent_theta"] for n in ("step", "pulse"))
-    al = min(val[n]["fit_percent_alpha"] for n in ("step", "pulse"))
+    th, al = worst_fit(val, "fit_percent_theta"), worst_fit(val, "fit_percent_alpha")
     ctx.report.paragraph(
         f"Step 14: the model follows the servo angle with a fit of at least {th:.1f} % "
         f"({fit_quality(th)}) and the deflection with at least {al:.1f} % ({fit_quality(al)}; "
@@ -145,8 +154,7 @@ def validation_analysis(ctx: ReportContext, figures: Sequence[int], reasons: Seq
 
 def model_conclusion(val: Mapping, *, body: str) -> str:
     """How the model compares with the rig (the modelling conclusion), from the fits."""
-    th = min(val[n]["fit_percent_theta"] for n in ("step", "pulse"))
-    al = min(val[n]["fit_percent_alpha"] for n in ("step", "pulse"))
+    th, al = worst_fit(val, "fit_percent_theta"), worst_fit(val, "fit_percent_alpha")
     text = (f"The model with the identified stiffness puts the {body}'s swing where the rig "
             f"has it (the deflection fits to {al:.0f} % or better, {fit_quality(al)}); the "
             f"servo angle fits to {th:.0f} % or better ({fit_quality(th)}). ")
@@ -226,7 +234,7 @@ def partial_state_analysis(ctx: ReportContext, *, full: int | None, body: str) -
             f"the servo settles in {p['settling_time_s']:.3f} s against "
             f"{f['settling_time_s']:.3f} s. The controller no longer sees the {body}, so it "
             "neither leads the servo to cancel the swing nor damps it; only the coupling "
-            "through the servo's own motion and the small friction of the joint remain.")
+            f"through the servo's own motion and the small damping of the {body} remain.")
     question(rep, "Lab 003:", "For a controllable system, can partial-state feedback "
              "guarantee stability like full-state feedback?")
     pairs = [[float(z.real), float(z.imag)] for z in pp]

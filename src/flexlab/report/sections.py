@@ -1,4 +1,5 @@
-"""Report sections the three labs share: summary, parameters, validation, tracking, notes.
+"""Report pieces the three labs share: the context, the rig note, parameters, tracking
+figures, method notes (the workbook's shape: :mod:`flexlab.report.workbook`).
 
 A section reads its numbers from the JSON-ready results (``results.json``'s content) and
 its traces from the runs, and appends headings, tables, figures and paragraphs to a
@@ -14,14 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flexlab.plotting.figures import validation_figure
 from flexlab.plotting.render import render_figure
-from flexlab.report.html import Report, pass_fail
-from flexlab.report.text import fixed, table_value, with_numbers
+from flexlab.report.html import Report
+from flexlab.report.text import with_numbers
 from flexlab.runs import Run
 
-__all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "spec_check_table",
-           "summary_table", "tracking_figures", "validation_section"]
+__all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "tracking_figures"]
 
 
 @dataclass
@@ -94,17 +93,6 @@ def rig_note(ctx: ReportContext, units_text: str) -> None:
         + f"; sample time {rig.get('sample_time_s', 0) * 1000:.1f} ms. {units_text}")
 
 
-def summary_table(ctx: ReportContext, stages: Mapping[str, str], *, caption: str) -> None:
-    """One row per stage, one pass/fail column per specification."""
-    r = ctx.results
-    first = r[next(iter(stages))]
-    rows = [[title] + [pass_fail(v["pass"]) for v in r[name]["specs"].values()]
-            for name, title in stages.items()]
-    ctx.report.heading("Summary")
-    ctx.report.table(["experiment", *[v["label"] for v in first["specs"].values()]], rows,
-                     caption=caption, raw_cells=True)
-
-
 def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] = (),
                      appendix: bool = False) -> int:
     """The design model's parameters: nominal and used value, unit and source."""
@@ -117,33 +105,6 @@ def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] =
     for note in notes:
         ctx.report.paragraph(note)
     return n
-
-
-def validation_section(ctx: ReportContext, *, heading: str, alpha_label: str,
-                       reasons: Sequence[str], offset_note: str | None = None) -> None:
-    """The step and pulse into rig and model: one figure each, the fits, why they differ."""
-    rep, val = ctx.report, ctx.results["validation"]
-    rep.heading(heading)
-    nums = []
-    for name in ("step", "pulse"):
-        run = ctx.runs[f"validation_{name}"]
-        v = val[name]
-        nums.append(ctx.figure(
-            f"validation_{name}",
-            validation_figure(run, title=f"Open-loop {name} of {v['input_V']:g} V: rig and model",
-                              alpha_offset=run.meta.get("alpha_offset_rad", 0.0),
-                              alpha_label=alpha_label),
-            caption=f"A {v['input_V']:g} V voltage {name} applied to the rig and to the model at "
-            f"the same time. Fit: θ {fixed(v['fit_percent_theta'], 1)} %, α "
-            f"{fixed(v['fit_percent_alpha'], 1)} %.", alt=f"validation {name}"))
-    if offset_note:
-        rep.paragraph(offset_note)
-    rep.table(["experiment", "fit θ (%)", "fit α (%)"],
-              [[n, val[n]["fit_percent_theta"], val[n]["fit_percent_alpha"]]
-               for n in ("step", "pulse")],
-              caption="Fit = 100 (1 - |y - y_model| / |y - mean(y)|)")
-    rep.paragraph(f"Why the model and the rig differ (Figures {nums[0]}-{nums[1]}): "
-                  + "; ".join(reasons) + ".")
 
 
 def tracking_figures(ctx: ReportContext, stages: Mapping[str, str],
@@ -162,18 +123,6 @@ def tracking_figures(ctx: ReportContext, stages: Mapping[str, str],
                                 caption=f"{title}: {describe(s)}" if done else
                                 f"{title}: {s.get('stop_reason')}", alt=name)
     return nums
-
-
-def spec_check_table(ctx: ReportContext, stages: Mapping[str, str]) -> int:
-    """Every specification of every stage: limit, value, verdict."""
-    r = ctx.results
-    rows = [[title, v["label"], f"<= {v['limit']:g} {v['unit']}", table_value(v["value"]),
-             pass_fail(v["pass"])] for name, title in stages.items()
-            for v in r[name]["specs"].values()]
-    first = r[next(iter(stages))]
-    return ctx.report.table(["experiment", "specification", "limit", "value", "verdict"], rows,
-                            caption=f"Specification checks ({first['settling_band_percent']:g} % "
-                            f"settling band; {first['metrics_rule']})", raw_cells=True)
 
 
 def method_notes(ctx: ReportContext, heading: str, text: str) -> None:

@@ -27,8 +27,8 @@ from typing import Any
 from flexlab.report.html import Report, pass_fail
 from flexlab.report.text import as_number, table_value
 
-__all__ = ["answer", "conclusions_table", "margin_text", "objectives", "question", "shortfalls",
-           "specifications_list", "steps"]
+__all__ = ["answer", "conclusions_table", "margin_text", "missed_paragraphs", "objectives",
+           "question", "shortfalls", "specifications_list", "steps"]
 
 
 def steps(rep: Report, items: Sequence[str], *, raw: bool = False) -> None:
@@ -106,3 +106,19 @@ def shortfalls(results: Mapping[str, Any], stages: Mapping[str, str]
             if not v["pass"]:
                 out.append((name, title, f"{v['label'].lower()} {margin_text(v)}"))
     return out
+
+
+def missed_paragraphs(rep: Report, results: Mapping[str, Any], stages: Mapping[str, str],
+                      why: Mapping[str, str], *, all_met: str) -> None:
+    """One paragraph per stage that misses a specification: by how much, and why
+    (``why[stage]``); ``all_met`` when none does."""
+    by_stage: dict[str, list[str]] = {}
+    titles = {}
+    for name, title, text in shortfalls(results, stages):
+        by_stage.setdefault(name, []).append(text)
+        titles[name] = title
+    if not by_stage:
+        rep.paragraph(all_met)
+    for name, texts in by_stage.items():
+        rep.paragraph(f"{titles[name]}: {'; '.join(texts)}. Why: "
+                      f"{why.get(name, 'see its figure')}.")
