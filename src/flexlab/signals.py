@@ -43,6 +43,12 @@ def _rate_limit(t: np.ndarray, raw: np.ndarray, rate: float, start: float) -> np
 class SquareWave:
     """A square wave ``+-amplitude`` about ``offset``, optionally rate limited.
 
+    The rotary workbooks build their setpoint from three blocks: a square wave of
+    amplitude 1, a rate limiter, then the amplitude gain (seed 003 gives the limiter's
+    slew, 100 per second on the unit wave, so 3000 deg/s at +-30 deg).  ``slew_per_s``
+    is that slew, on the unit wave; ``rate_limit_per_s`` is the same limit stated on
+    the output instead (units per second).  Give at most one of them.
+
     Parameters
     ----------
     amplitude : float
@@ -58,6 +64,9 @@ class SquareWave:
         Whether the wave starts at ``offset + amplitude``.
     initial_value : float
         Value the rate limiter starts from (the plant's rest position).
+    slew_per_s : float or None
+        Slew of a rate limiter acting on the unit (+-1) wave before the amplitude
+        gain, per second; the output then slews at ``slew_per_s * |amplitude|``.
 
     Examples
     --------
@@ -65,6 +74,9 @@ class SquareWave:
     >>> w = SquareWave(amplitude=np.radians(30), frequency_Hz=0.33)
     >>> [round(s.time_s, 4) for s in w.steps(4.0)]
     [0.0, 1.5152, 3.0303]
+    >>> wb = SquareWave(amplitude=np.radians(30), frequency_Hz=0.33, slew_per_s=100.0)
+    >>> round(float(np.degrees(wb.output_rate_per_s)), 6)  # deg/s
+    3000.0
     """
 
     amplitude: float
@@ -73,12 +85,38 @@ class SquareWave:
     offset: float = 0.0
     start_high: bool = True
     initial_value: float = 0.0
+    slew_per_s: float | None = None
 
     def __post_init__(self) -> None:
         if not self.frequency_Hz > 0:
             raise ValueError(f"square wave frequency must be positive; got {self.frequency_Hz}")
         if self.rate_limit_per_s is not None and not self.rate_limit_per_s > 0:
             raise ValueError(f"rate limit must be positive; got {self.rate_limit_per_s}")
+        if self.slew_per_s is not None:
+            if not self.slew_per_s > 0:
+                raise ValueError(f"slew must be positive (per second, on the unit wave); got "
+                                 f"{self.slew_per_s}")
+            if self.rate_limit_per_s is not None:
+                raise ValueError("give either slew_per_s (on the unit wave) or "
+                                 "rate_limit_per_s (on the output), not both")
+            if self.amplitude == 0:
+                raise ValueError("a slew on the unit wave needs a non-zero amplitude")
+
+    @property
+    def output_rate_per_s(self) -> float | None:
+        """Largest slope of the output (units per second), ``None`` for sharp edges."""
+        if self.slew_per_s is not None:
+            return self.slew_per_s * abs(self.amplitude)
+        return self.rate_limit_per_s
+
+    def describe(self) -> dict:
+        """The setpoint's settings, for results: amplitude, frequency, slew and output rate."""
+        return {"shape": "square wave", "amplitude": self.amplitude,
+                "frequency_Hz": self.frequency_Hz, "offset": self.offset,
+                "slew_per_s_on_unit_wave": self.slew_per_s,
+                "rate_limit_per_s": self.rate_limit_per_s,
+                "output_rate_per_s": self.output_rate_per_s,
+                "start_high": self.start_high, "initial_value": self.initial_value}
 
     @property
     def half_period_s(self) -> float:
@@ -95,6 +133,11 @@ class SquareWave:
     def __call__(self, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         raw = self.raw(t)
+        if self.slew_per_s is not None:
+            # the workbook's order: unit wave -> rate limiter -> amplitude gain
+            unit = (raw - self.offset) / self.amplitude
+            start = (self.initial_value - self.offset) / self.amplitude
+            return self.offset + self.amplitude * _rate_limit(t, unit, self.slew_per_s, start)
         if self.rate_limit_per_s is None:
             return raw
         return _rate_limit(t, raw, self.rate_limit_per_s, self.initial_value)
@@ -194,6 +237,45 @@ class Chirp:
         phase = 2.0 * np.pi * (self.start_Hz * tau + 0.5 * rate * tau**2)
         on = (tau >= 0) & (tau < self.duration_s)
         return self.offset + np.where(on, self.amplitude * np.sin(phase), 0.0)
+
+
+def workbook_square_wave(amplitude: float, *, frequency_Hz: float = 0.33,
+                         slew_per_s: float | None = 100.0) -> SquareWave:
+    """The rotary workbooks' setpoint: a unit square wave, a rate limiter, the amplitude gain.
+
+    Defaults from workbooks 000 sec. 3.4.1 and 001 sec. 3.4.2 (0.33 Hz, amplitude 1) and
+    seed 003 part C (the rate limiter's rising and falling slew, 100 and -100 per second).
+    ``slew_per_s=None`` gives the plain square wave.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = workbook_square_wave(np.radians(20))
+    >>> t = np.arange(0, 0.02, 1e-3)
+    >>> round(float(np.degrees(w(t)[5])), 6)  # 5 ms at 2000 deg/s
+    10.0
+    """
+    return SquareWave(amplitude=amplitude, frequency_Hz=frequency_Hz, slew_per_s=slew_per_s)
+
+
+def measured_slew_per_s(time, values) -> float:
+    """Largest ``|dv/dt|`` between consecutive samples of a recorded signal (units/s).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 0.1, 1e-3)
+    >>> measured_slew_per_s(t, np.minimum(50.0 * t, 1.0))
+    50.0
+    """
+    t = np.asarray(time, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if t.shape != v.shape or t.size < 2:
+        raise ValueError("need a time and a signal of the same length, at least two samples")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise ValueError("time must increase strictly")
+    return float(np.round(np.max(np.abs(np.diff(v)) / dt), 9))
 
 
 def sample_times(duration_s: float, sample_time_s: float) -> np.ndarray:
