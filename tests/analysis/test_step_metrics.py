@@ -100,3 +100,45 @@ def test_last_step_cut_short_is_not_measured():
     y = w(t)
     tm = tracking_metrics(t, y, steps=w.steps(3.5))
     assert [s.start_s for s in tm.steps] == [0.0, 1.0, 2.0]
+
+
+def test_level_band_is_a_fraction_of_the_commanded_level():
+    # a -20 -> +20 deg step of a first-order lag with time constant 1/a: the 4 % level band
+    # is +-0.8 deg (workbook 001 sec. 3.1); the error 40 exp(-a t) enters it at
+    # ln(40 / 0.8) / a, the step-size band (+-1.6 deg) at ln(40 / 1.6) / a.
+    a, t0 = 8.0, 0.3
+    t = np.arange(0, 3.0, 1e-4)
+    y0, y1 = np.radians(-20.0), np.radians(20.0)
+    y = np.where(t < t0, y0, y1 - (y1 - y0) * np.exp(-a * np.clip(t - t0, 0, None)))
+    step = Step(t0, y0, y1)
+    level = step_metrics(t, y, step=step, band=0.04, band_rule="level")
+    size = step_metrics(t, y, step=step, band=0.04, band_rule="step")
+    assert level.settling_time_s == pytest.approx(np.log(50.0) / a, abs=2e-4)
+    assert size.settling_time_s == pytest.approx(np.log(25.0) / a, abs=2e-4)
+    assert np.degrees(level.band_half_width) == pytest.approx(0.8)
+    assert np.degrees(size.band_half_width) == pytest.approx(1.6)
+    assert (level.band_rule, size.band_rule) == ("level", "step")
+    # overshoot stays relative to the step size under either rule
+    assert level.overshoot_percent == size.overshoot_percent == 0.0
+
+
+def test_level_band_is_timed_from_the_switching_instant_of_a_rate_limited_wave():
+    # the output follows the rate-limited setpoint exactly: it settles when the ramp ends,
+    # 2 / 100 s after the edge minus the band's share of the ramp
+    w = SquareWave(amplitude=np.radians(30), frequency_Hz=0.33, slew_per_s=100.0)
+    t = np.arange(0, 6.06, 1e-3)
+    y = w(t)
+    m = tracking_metrics(t, y, steps=w.steps(6.06), band=0.02, band_rule="level")
+    # 60 deg at 3000 deg/s; the band (0.6 deg) is entered 0.2 ms before the ramp ends
+    assert m.settling_time_s == pytest.approx(0.02 - 0.6 / 3000, abs=1.1e-3)
+    assert m.band_rule == "level" and "of the commanded level" in m.rule
+    assert "switching instant" in m.rule
+    assert all(s.band_rule == "level" for s in m.steps)
+
+
+def test_bad_band_rules():
+    t = np.arange(0, 1, 1e-3)
+    with pytest.raises(ValueError, match="unknown band rule 'final'; choose 'level'"):
+        step_metrics(t, t, step=Step(0, 0, 1), band_rule="final")
+    with pytest.raises(ValueError, match="the level band rule needs a non-zero commanded level"):
+        step_metrics(t, 1 - t, step=Step(0, 1, 0), band_rule="level")

@@ -4,9 +4,15 @@ A tracking run is cut into steps at the setpoint's switching instants.  For each
 step from ``y0`` to ``y1`` (``y0`` need not be zero: the square wave steps from
 -30 deg to +30 deg) the metrics are measured against the step itself:
 
-* **settling time**: from the switching instant to the last time the output is
-  outside ``y1 +- band * |y1 - y0|`` (band 2 % by default); infinite if the output
-  is still outside the band at the end of the step;
+* **settling time**: from the switching instant of the step (the square wave's edge,
+  where a rate limiter starts to move) to the last time the output is outside
+  ``y1 +- b``; infinite if the output is still outside the band at the end of the
+  step.  The half-width ``b`` follows the ``band_rule``:
+
+  - ``"level"``: ``b = band * |y1|``, a fraction of the commanded steady-state level,
+    as workbook 001 sec. 3.1 defines it ("20 +- 0.8 degrees" for 4 % at 20 deg);
+  - ``"step"``: ``b = band * |y1 - y0|``, a fraction of the step size (twice as wide
+    for a square wave about zero);
 * **percent overshoot**: the largest excursion past ``y1`` in the direction of the
   step, as a percentage of ``|y1 - y0|`` (0 when the output never passes ``y1``);
 * **steady-state error**: ``y1`` minus the mean output over the last 10 % of the step;
@@ -41,14 +47,48 @@ class StepMetrics:
     max_abs_deflection: float
     max_abs_voltage_V: float
     band: float
+    band_rule: str = "step"
+    band_half_width: float = float("nan")
 
     def to_dict(self) -> dict:
         """Plain-JSON description."""
         return asdict(self)
 
 
+#: The settling-band rules: what ``band`` is a fraction of.
+BAND_RULES = {"level": "a fraction of the commanded level |y1| of the step",
+              "step": "a fraction of the step size |y1 - y0|"}
+
+
+def band_half_width(step: Step, *, band: float, band_rule: str = "step") -> float:
+    """Half-width of the settling band of ``step`` (in the output's unit).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexlab.signals import Step
+    >>> s = Step(1.5, np.radians(-20), np.radians(20))
+    >>> round(float(np.degrees(band_half_width(s, band=0.04, band_rule="level"))), 9)
+    0.8
+    >>> round(float(np.degrees(band_half_width(s, band=0.04, band_rule="step"))), 9)
+    1.6
+    """
+    if not 0 < band < 1:
+        raise ValueError(f"settling band must be a fraction in (0, 1), e.g. 0.02; got {band}")
+    if band_rule not in BAND_RULES:
+        raise ValueError(f"unknown band rule {band_rule!r}; choose 'level' (a fraction of the "
+                         "commanded level, the workbooks') or 'step' (a fraction of the step size)")
+    if band_rule == "level":
+        if step.final == 0:
+            raise ValueError(f"the level band rule needs a non-zero commanded level; the step at "
+                             f"t = {step.time_s:g} s goes to 0 (use band_rule='step')")
+        return band * abs(step.final)
+    return band * abs(step.size)
+
+
 def step_metrics(time, output, *, step: Step, end_s: float | None = None,
-                 band: float = 0.02, deflection=None, voltage=None) -> StepMetrics:
+                 band: float = 0.02, band_rule: str = "step", deflection=None,
+                 voltage=None) -> StepMetrics:
     """Metrics of one step of ``output``.
 
     Parameters
@@ -60,7 +100,10 @@ def step_metrics(time, output, *, step: Step, end_s: float | None = None,
     end_s : float, optional
         End of the step's window (default: end of the record).
     band : float
-        Settling band as a fraction of the step size (0.02 for 2 %).
+        Settling band as a fraction (0.02 for 2 %).
+    band_rule : {"step", "level"}
+        What ``band`` is a fraction of: the step size (default) or the commanded level
+        of the step (the workbooks' rule), see :func:`band_half_width`.
     deflection, voltage : array_like, optional
         Signals whose largest magnitude over the step is reported.
 
@@ -78,8 +121,7 @@ def step_metrics(time, output, *, step: Step, end_s: float | None = None,
     >>> round(m.settling_time_s, 2)  # ln(50)
     3.91
     """
-    if not 0 < band < 1:
-        raise ValueError(f"settling band must be a fraction in (0, 1), e.g. 0.02; got {band}")
+    lim = band_half_width(step, band=band, band_rule=band_rule)
     t = np.asarray(time, dtype=float)
     y = np.asarray(output, dtype=float)
     end = t[-1] + 1e-12 if end_s is None else end_s
@@ -89,7 +131,7 @@ def step_metrics(time, output, *, step: Step, end_s: float | None = None,
     if ts.size < 2 or size == 0:
         raise ValueError("a step needs a non-zero size and at least two samples")
     err = ys - step.final
-    outside = np.abs(err) > band * abs(size)
+    outside = np.abs(err) > lim
     if not outside.any():
         settling = 0.0
     elif outside[-1]:
@@ -98,7 +140,6 @@ def step_metrics(time, output, *, step: Step, end_s: float | None = None,
         last = np.nonzero(outside)[0][-1]
         # interpolate the band crossing between the last outside and the first inside sample
         e0, e1 = abs(err[last]), abs(err[last + 1])
-        lim = band * abs(size)
         frac = (e0 - lim) / (e0 - e1) if e0 != e1 else 0.0
         settling = float(ts[last] + frac * (ts[last + 1] - ts[last]) - step.time_s)
     over = float(max(0.0, np.max(np.sign(size) * err)) / abs(size) * 100.0)
@@ -107,7 +148,8 @@ def step_metrics(time, output, *, step: Step, end_s: float | None = None,
     defl = float(np.max(np.abs(np.asarray(deflection)[sel]))) if deflection is not None else \
         float("nan")
     volt = float(np.max(np.abs(np.asarray(voltage)[sel]))) if voltage is not None else float("nan")
-    return StepMetrics(step.time_s, step.initial, step.final, settling, over, sse, defl, volt, band)
+    return StepMetrics(step.time_s, step.initial, step.final, settling, over, sse, defl, volt, band,
+                       band_rule, float(lim))
 
 
 @dataclass(frozen=True)
@@ -122,6 +164,7 @@ class TrackingMetrics:
     band: float
     steps: tuple[StepMetrics, ...]
     rule: str
+    band_rule: str = "step"
 
     def __repr__(self) -> str:
         return short_repr(self, settling_time_s=self.settling_time_s,
@@ -145,7 +188,8 @@ class TrackingMetrics:
 
 
 def tracking_metrics(time, output, *, steps: Sequence[Step], band: float = 0.02,
-                     deflection=None, voltage=None, skip_first: bool = True) -> TrackingMetrics:
+                     band_rule: str = "step", deflection=None, voltage=None,
+                     skip_first: bool = True) -> TrackingMetrics:
     """Metrics of every complete step of a tracking run, and their worst case.
 
     Parameters
@@ -156,6 +200,9 @@ def tracking_metrics(time, output, *, steps: Sequence[Step], band: float = 0.02,
         Setpoint steps (e.g. ``SquareWave.steps(duration)``).
     band : float
         Settling band fraction.
+    band_rule : {"step", "level"}
+        What ``band`` is a fraction of (see :func:`band_half_width`); recorded in the
+        result and in its ``rule`` text.
     deflection, voltage : array_like, optional
         Signals whose largest magnitude is reported per step and overall.
     skip_first : bool
@@ -185,18 +232,21 @@ def tracking_metrics(time, output, *, steps: Sequence[Step], band: float = 0.02,
             if not lengths or end - st.time_s < lengths[-1] - 1.5 * dt:
                 continue
         measured.append(step_metrics(t, output, step=st, end_s=end, band=band,
-                                     deflection=deflection, voltage=voltage))
+                                     band_rule=band_rule, deflection=deflection,
+                                     voltage=voltage))
     counted = measured[1:] if skip_first and len(measured) > 1 else measured
     if not counted:
         raise ValueError("the run contains no complete step to measure; record longer")
     worst_sse = max(counted, key=lambda m: abs(m.steady_state_error)).steady_state_error
     rule = (f"worst case over {len(counted)} complete steps"
             + (" (the first step, from rest, is listed but not counted)" if skip_first and
-               len(measured) > 1 else ""))
+               len(measured) > 1 else "")
+            + f"; settling band {band * 100:g} % of {BAND_RULES[band_rule].split(' of ', 1)[1]}"
+            ", timed from each step's switching instant")
     return TrackingMetrics(
         settling_time_s=max(m.settling_time_s for m in counted),
         overshoot_percent=max(m.overshoot_percent for m in counted),
         steady_state_error=worst_sse,
         max_abs_deflection=max(m.max_abs_deflection for m in counted),
         max_abs_voltage_V=max(m.max_abs_voltage_V for m in counted),
-        band=band, steps=tuple(measured), rule=rule)
+        band=band, steps=tuple(measured), rule=rule, band_rule=band_rule)
