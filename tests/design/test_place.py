@@ -35,17 +35,37 @@ def test_joint_design_matches_scipy_and_places_the_poles():
     assert r.reference_relative_difference < 1e-6
     np.testing.assert_allclose(np.sort_complex(r.closed_loop_poles), np.sort_complex(poles),
                                rtol=1e-8)
-    # the workbook's identities: A_bar = W A W^-1, B_bar = W B, Tc = W T
+    # workbook 001 sec. 3.2.3: W = T Tc^-1, then W^-1 A W = A_bar and W^-1 B = B_bar;
+    # sec. 3.2.4 step 3: K = Kc W^-1
     Winv = np.linalg.inv(r.W)
-    np.testing.assert_allclose(r.W @ model.A @ Winv, r.A_companion, atol=1e-6)
-    np.testing.assert_allclose(r.W @ model.B, r.B_companion, atol=1e-9)
-    np.testing.assert_allclose(r.W @ r.T, r.Tc, atol=1e-9)
+    np.testing.assert_allclose(Winv @ model.A @ r.W, r.A_companion, atol=1e-6)
+    np.testing.assert_allclose(Winv @ model.B, r.B_companion, atol=1e-9)
+    np.testing.assert_allclose(r.W @ r.Tc, r.T, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(r.Tc_inv @ r.Tc, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(r.W_inv, Winv, rtol=1e-9)
+    np.testing.assert_allclose(np.atleast_2d(r.Kc) @ Winv, r.K, rtol=1e-9)
     # the companion gain alone places the poles of the companion system
     companion_poles = np.linalg.eigvals(r.A_companion - r.B_companion @ np.atleast_2d(r.Kc))
     np.testing.assert_allclose(np.sort_complex(companion_poles), np.sort_complex(poles),
                                rtol=1e-6)
     d = r.to_dict()
-    assert set(d) >= {"K", "closed_loop_poles", "T", "Tc", "W", "Kc", "desired_poles"}
+    assert set(d) >= {"K", "closed_loop_poles", "T", "Tc", "Tc_inv", "W", "W_inv", "Kc",
+                      "desired_poles"}
+    np.testing.assert_allclose(d["W"], r.T @ np.linalg.inv(r.Tc))
+
+
+def test_companion_transformation_by_hand_for_a_two_state_model():
+    # A = [[0, 1], [-2, -3]] has det(sI - A) = s^2 + 3 s + 2; with B = [1, 1]': T = [[1, 1],
+    # [1, -5]], Tc = [[0, 1], [1, -3]], Tc^-1 = [[3, 1], [1, 0]], W = T Tc^-1 = [[4, 1],
+    # [-2, 1]]; for poles -4, -5 (s^2 + 9 s + 20): Kc = [18, 6], K = Kc W^-1 = [5, 1]
+    m = LinearModel([[0, 1], [-2, -3]], [[1], [1]], [[1, 0]], [[0]], ("a", "b"), ("u",), ("y",))
+    r = place(m, poles=[-4, -5])
+    np.testing.assert_allclose(r.T, [[1, 1], [1, -5]], atol=1e-12)
+    np.testing.assert_allclose(r.Tc, [[0, 1], [1, -3]], atol=1e-12)
+    np.testing.assert_allclose(r.Tc_inv, [[3, 1], [1, 0]], atol=1e-12)
+    np.testing.assert_allclose(r.W, [[4, 1], [-2, 1]], atol=1e-12)
+    np.testing.assert_allclose(r.Kc.ravel(), [18, 6], atol=1e-12)
+    np.testing.assert_allclose(r.gain, [5, 1], atol=1e-12)
 
 
 def test_dominant_poles_of_the_specification():

@@ -113,9 +113,10 @@ def cmd_design_place(args) -> int:
         poles = desired_poles(zeta=args.zeta, wn=args.wn, extra=extra)
     design = place(model, poles=poles)
     payload = {"lab": lab.id, "parameters": params.as_dict(), **design.to_dict()}
-    text = (f"Pole placement for {lab.id} (companion form; W = Tc T^-1, K = Kc W)\n"
+    text = (f"Pole placement for {lab.id} (companion form; W = T Tc^-1, K = Kc W^-1)\n"
             f"desired poles: {poles_inline(design.desired_poles)}\n"
             f"T =\n{matrix_lines(design.T)}\nTc =\n{matrix_lines(design.Tc)}\n"
+            f"Tc^-1 =\n{matrix_lines(design.Tc_inv)}\n"
             f"W =\n{matrix_lines(design.W)}\n"
             f"Kc = [{numbers_inline(design.Kc)}]\n"
             f"K = [{numbers_inline(design.gain)}]  (u = K (x_d - x))\n"

@@ -7,10 +7,12 @@ Convention, for a single-input controllable ``(A, B)`` with ``n`` states:
 * ``det(sI - A) = s^n + a_(n-1) s^(n-1) + ... + a_1 s + a_0``;
 * the companion matrices are ``A_bar`` with ones on the superdiagonal and the last row
   ``[-a_0, -a_1, ..., -a_(n-1)]``, and ``B_bar = [0, ..., 0, 1]'`` (eqs. 3.4-3.5);
-* ``Tc = T_bar`` is their controllability matrix and ``W = Tc T^-1``, so that
-  ``x_bar = W x``, ``A_bar = W A W^-1`` and ``B_bar = W B``;
+* ``Tc = T_bar`` is their controllability matrix and, as workbook 001 sec. 3.2.3 defines
+  it, ``W = T Tc^-1``, so that ``x = W x_bar``, ``A_bar = W^-1 A W`` and ``B_bar = W^-1 B``
+  (``Tc^-1`` is listed too: the workbook asks for it);
 * with the desired ``s^n + d_(n-1) s^(n-1) + ... + d_0``, the companion gain is
-  ``Kc = K_bar = [d_0 - a_0, ..., d_(n-1) - a_(n-1)]`` (eq. 3.10) and ``K = Kc W``.
+  ``Kc = K_bar = [d_0 - a_0, ..., d_(n-1) - a_(n-1)]`` (eq. 3.10) and ``K = Kc W^-1``
+  (step 3 of sec. 3.2.4).
 
 The control law is ``u = -K x`` (poles of ``A - B K``), which the labs apply as
 ``u = K (x_d - x)``.  The gain is checked against ``scipy.signal.place_poles``.
@@ -52,7 +54,7 @@ class PolePlacement:
         ``det(sI - A)`` as ``[1, a_(n-1), ..., a_0]``.
     T, Tc, W : ndarray
         Controllability matrix, the companion form's controllability matrix and
-        ``W = Tc T^-1``.
+        ``W = T Tc^-1`` (workbook 001: ``W^-1 A W = A_bar``, ``W^-1 B = B_bar``).
     Kc : ndarray
         Companion-form gain ``K_bar``, shape ``(1, n)``.
     A_companion, B_companion : ndarray
@@ -61,6 +63,8 @@ class PolePlacement:
         Names of the states the gain multiplies.
     reference_K : ndarray
         The gain of the independent routine (``scipy.signal.place_poles``).
+    Tc_inv, W_inv : ndarray
+        ``Tc^-1`` and ``W^-1 = Tc T^-1``.
     model : LinearModel or None
         The model the poles were placed on (for :meth:`closed_loop`).
     """
@@ -78,8 +82,10 @@ class PolePlacement:
     B_companion: np.ndarray
     states: tuple[str, ...]
     reference_K: np.ndarray
-    method: str = ("companion form: K = Kc W, W = Tc T^-1 (workbook 001 sec. 3.2.3-3.2.4); "
-                   "checked against scipy.signal.place_poles")
+    Tc_inv: np.ndarray | None = None
+    W_inv: np.ndarray | None = None
+    method: str = ("companion form: K = Kc W^-1, W = T Tc^-1, W^-1 A W = A_bar (workbook 001 "
+                   "sec. 3.2.3-3.2.4); checked against scipy.signal.place_poles")
     model: LinearModel | None = None
 
     def __repr__(self) -> str:
@@ -117,7 +123,10 @@ class PolePlacement:
             "desired_poles": poles_to_pairs(self.desired_poles),
             "characteristic_polynomial": self.characteristic_polynomial.tolist(),
             "open_loop_polynomial": self.open_loop_polynomial.tolist(),
-            "T": self.T.tolist(), "Tc": self.Tc.tolist(), "W": self.W.tolist(),
+            "T": self.T.tolist(), "Tc": self.Tc.tolist(),
+            "Tc_inv": None if self.Tc_inv is None else self.Tc_inv.tolist(),
+            "W": self.W.tolist(), "W_inv": None if self.W_inv is None else self.W_inv.tolist(),
+            "W_definition": "W = T Tc^-1 (x = W x_bar, W^-1 A W = A_bar, W^-1 B = B_bar)",
             "Kc": self.Kc.ravel().tolist(), "A_companion": self.A_companion.tolist(),
             "B_companion": self.B_companion.ravel().tolist(),
             "reference_K": self.reference_K.ravel().tolist(),
@@ -246,9 +255,11 @@ def place(model: LinearModel | Any, *, poles: Sequence[complex]) -> PolePlacemen
     for _ in range(n - 1):
         blocks.append(Ac @ blocks[-1])
     Tc = np.hstack(blocks)
-    W = Tc @ np.linalg.inv(T)
+    Tc_inv = np.linalg.inv(Tc)
+    W = T @ Tc_inv
+    W_inv = np.linalg.inv(W)
     Kc = (d[:0:-1] - a[:0:-1]).reshape(1, n)
-    K = Kc @ W
+    K = Kc @ W_inv
     closed = _sorted(np.linalg.eigvals(A - B @ K))
 
     ref = scipy.signal.place_poles(A, B, p, method="YT").gain_matrix
@@ -260,7 +271,7 @@ def place(model: LinearModel | Any, *, poles: Sequence[complex]) -> PolePlacemen
     return PolePlacement(K=K, closed_loop_poles=closed, desired_poles=_sorted(p),
                          characteristic_polynomial=d, open_loop_polynomial=a, T=T, Tc=Tc,
                          W=W, Kc=Kc, A_companion=Ac, B_companion=Bc, states=model.states,
-                         reference_K=ref, model=model)
+                         reference_K=ref, Tc_inv=Tc_inv, W_inv=W_inv, model=model)
 
 
 def desired_poles(*, zeta: float, wn: float, extra: Sequence[float]) -> list[complex]:

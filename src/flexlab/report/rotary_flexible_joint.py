@@ -130,8 +130,9 @@ def placement_section(ctx: ReportContext) -> None:
     d, rep = ctx.results["design"], ctx.report
     rep.heading("5. Pole placement (companion form)")
     rep.paragraph("Convention: T = [B, AB, A²B, A³B]; Ā, B̄ the companion matrices of "
-                  "det(sI - A); Tc = T̄ their controllability matrix; W = Tc T⁻¹ (x̄ = W x); "
-                  "Kc = K̄ = desired minus open-loop coefficients; K = Kc W; u = K (x_d - x). "
+                  "det(sI - A); Tc = T̄ their controllability matrix; W = T Tc⁻¹ (x = W x̄, "
+                  "W⁻¹ A W = Ā, W⁻¹ B = B̄); Kc = K̄ = desired minus open-loop coefficients; "
+                  "K = Kc W⁻¹; u = K (x_d - x). "
                   f"The gain agrees with scipy.signal.place_poles to "
                   f"{d['reference_relative_difference']:.1e} (relative).")
     spec = d["specification"]
@@ -146,6 +147,7 @@ def placement_section(ctx: ReportContext) -> None:
         ["companion matrices", "Ā", matrix_mathml(d['A_companion'])],
         ["", "B̄", matrix_mathml(np.reshape(d['B_companion'], (-1, 1)))],
         ["companion controllability matrix", "Tc", matrix_mathml(d['Tc'])],
+        ["its inverse", "Tc⁻¹", matrix_mathml(d['Tc_inv'])],
         ["transformation matrix", "W", matrix_mathml(d['W'])],
         ["companion gain", "Kc", f"[{', '.join(f'{v:.5g}' for v in d['Kc'])}]"],
         ["control gain", "K", f"[{', '.join(f'{v:.5g}' for v in d['K'])}]"],
