@@ -94,3 +94,35 @@ def test_result_is_named_not_a_tuple(model):
 def test_care_with_scipy_directly(model):
     S = scipy.linalg.solve_continuous_are(model.A, model.B, np.eye(4), np.eye(1))
     np.testing.assert_allclose(lqr(model, Q=np.eye(4), R=1).riccati_solution, S)
+
+
+def test_discrete_design_at_the_sample_time():
+    import scipy.linalg
+
+    from flexlab.design.lqr import lqr as design
+    from flexlab.params import rotary_flexible_link_nominal
+    from flexlab.plants.rotary_flexible_link import linear_model
+
+    m = linear_model(rotary_flexible_link_nominal().replace(Ks=1.2))
+    Q, R = np.diag([400.0, 700.0, 3.0, 0.5]), np.array([[1.0]])
+    cont = design(m, Q=Q, R=R)
+    dt = 1e-3
+    disc = design(m, Q=Q, R=R, sample_time_s=dt)
+    # independently: iterate the discrete Riccati recursion of the ZOH model to its limit
+    d = m.discretize(dt)
+    A, B = np.asarray(d.A), np.asarray(d.B)
+    S = np.eye(4)
+    for _ in range(20000):
+        K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
+        S = Q + A.T @ S @ (A - B @ K)
+    np.testing.assert_allclose(disc.K, K, rtol=1e-7)
+    np.testing.assert_allclose(disc.riccati_solution,
+                               scipy.linalg.solve_discrete_are(A, B, Q, R), rtol=1e-9)
+    # at 1 kHz the discrete gain is near the continuous one (a fast pole near -300 rad/s
+    # makes the difference several per cent), and it tends to it as the sample time shrinks
+    rel = np.abs(disc.gain - cont.gain) / np.abs(cont.gain)
+    fine = design(m, Q=Q, R=R, sample_time_s=1e-5)
+    rel_fine = np.abs(fine.gain - cont.gain) / np.abs(cont.gain)
+    assert rel.max() < 0.1 and rel_fine.max() < rel.max() / 50
+    assert "discrete-time ARE at 0.001 s" in disc.method
+    assert np.all(disc.closed_loop_poles.real < 0)

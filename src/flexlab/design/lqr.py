@@ -158,8 +158,8 @@ def _no_solution(model: LinearModel) -> str:
             "value)")
 
 
-def lqr(model: LinearModel | Any, *, Q, R) -> LQRDesign:
-    """Design a continuous-time LQR gain for ``model``.
+def lqr(model: LinearModel | Any, *, Q, R, sample_time_s: float | None = None) -> LQRDesign:
+    """Design an LQR gain for ``model``, in continuous time or at the loop's sample time.
 
     Parameters
     ----------
@@ -169,6 +169,12 @@ def lqr(model: LinearModel | Any, *, Q, R) -> LQRDesign:
         State weight, symmetric positive semidefinite, ``n x n``.
     R : array_like or float
         Input weight, symmetric positive definite, ``m x m``.
+    sample_time_s : float, optional
+        Design in discrete time instead: the exact ZOH model at this sample time and
+        the cost ``sum(x'Qx + u'Ru)`` per sample (``scipy.linalg.solve_discrete_are``).
+        Scaling both weights by the sample time leaves the gain unchanged, so the same
+        ``Q, R`` give the continuous gain as the sample time goes to zero; the closed-loop
+        poles are reported in the s-plane (``ln(z) / T``).
 
     Returns
     -------
@@ -199,13 +205,16 @@ def lqr(model: LinearModel | Any, *, Q, R) -> LQRDesign:
     """
     model = as_linear_model(model)
     if model.dt is not None:
-        raise DesignError("lqr() designs a continuous-time gain; pass the continuous model")
+        raise DesignError("lqr() designs from the continuous model (give sample_time_s for a "
+                          "discrete design); pass the continuous model")
     A, B = model.A, model.B
     n, m = B.shape
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     R = np.atleast_2d(np.asarray(R, dtype=float))
     _check_weights(Q, R, n, m)
     model.require_controllable()
+    if sample_time_s is not None:
+        return _discrete_lqr(model, Q, R, sample_time_s)
     try:
         S = scipy.linalg.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -218,3 +227,27 @@ def lqr(model: LinearModel | Any, *, Q, R) -> LQRDesign:
     poles = poles[np.lexsort((poles.imag, poles.real))]
     return LQRDesign(K=K, riccati_solution=S, closed_loop_poles=poles, Q=Q, R=R,
                      states=model.states, model=model)
+
+
+def _discrete_lqr(model: LinearModel, Q: np.ndarray, R: np.ndarray,
+                  sample_time_s: float) -> LQRDesign:
+    if not (np.isfinite(sample_time_s) and sample_time_s > 0):
+        raise DesignError(f"sample time must be positive; got {sample_time_s!r}")
+    disc = model.discretize(float(sample_time_s))
+    Ad, Bd = np.asarray(disc.A), np.asarray(disc.B)
+    try:
+        S = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(
+            "no stabilizing discrete LQR solution: " + _no_solution(model)[29:]) from exc
+    K = np.linalg.solve(R + Bd.T @ S @ Bd, Bd.T @ S @ Ad)
+    z = np.linalg.eigvals(Ad - Bd @ K)
+    if not np.all(np.isfinite(K)) or np.any(np.abs(z) >= 1.0 - 1e-12):
+        raise DesignError("no stabilizing discrete LQR solution: " + _no_solution(model)[29:])
+    poles = np.log(z.astype(complex)) / float(sample_time_s)
+    poles = poles[np.lexsort((poles.imag, poles.real))]
+    return LQRDesign(K=K, riccati_solution=S, closed_loop_poles=poles, Q=Q, R=R,
+                     states=model.states, model=model,
+                     method=f"discrete-time ARE at {float(sample_time_s):g} s on the exact ZOH "
+                            "model (scipy.linalg.solve_discrete_are); poles ln(z)/T",
+                     meta={"sample_time_s": float(sample_time_s)})
