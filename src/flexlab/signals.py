@@ -240,12 +240,14 @@ class Chirp:
 
 
 def workbook_square_wave(amplitude: float, *, frequency_Hz: float = 0.33,
-                         slew_per_s: float | None = 100.0) -> SquareWave:
+                         slew_per_s: float | None = 100.0,
+                         rate_limit_per_s: float | None = None) -> SquareWave:
     """The rotary workbooks' setpoint: a unit square wave, a rate limiter, the amplitude gain.
 
     Defaults from workbooks 000 sec. 3.4.1 and 001 sec. 3.4.2 (0.33 Hz, amplitude 1) and
     seed 003 part C (the rate limiter's rising and falling slew, 100 and -100 per second).
-    ``slew_per_s=None`` gives the plain square wave.
+    ``slew_per_s=None`` gives the plain square wave; a ``rate_limit_per_s`` (on the output)
+    replaces the slew.
 
     Examples
     --------
@@ -255,6 +257,9 @@ def workbook_square_wave(amplitude: float, *, frequency_Hz: float = 0.33,
     >>> round(float(np.degrees(w(t)[5])), 6)  # 5 ms at 2000 deg/s
     10.0
     """
+    if rate_limit_per_s is not None:
+        return SquareWave(amplitude=amplitude, frequency_Hz=frequency_Hz,
+                          rate_limit_per_s=rate_limit_per_s)
     return SquareWave(amplitude=amplitude, frequency_Hz=frequency_Hz, slew_per_s=slew_per_s)
 
 
