@@ -74,8 +74,13 @@ def test_design_lqr_json(capsys):
     (["identify", "free-oscillation", "/nonexistent/x.csv", "--inertia", "0.0038"],
      "flexlab: error: data file not found: /nonexistent/x.csv"),
     (["run", "nope"], "flexlab: error: unknown lab 'nope'"),
-    (["run", LAB, "--band", "0"], "flexlab: error: --band is a percentage of the step in "
-     "(0, 100), e.g. 2 or 5; got 0"),
+    (["run", LAB, "--band", "0"], "flexlab: error: --band is a percentage in (0, 100), e.g. 2 "
+     "or 5; got 0"),
+    (["run", LAB, "--slew", "-3"], "flexlab: error: --slew is the rate limiter's slew per "
+     "second on the unit wave, positive (the workbooks' 100), or 'none' for a plain square "
+     "wave; got -3"),
+    (["run", "linear-flexible-joint", "--estimator", "kalman"],
+     "flexlab: error: linear-flexible-joint takes no --estimator"),
     (["run", LAB, "--set", "Jeq=0"], "flexlab: error: Jeq (equivalent servo inertia at the load "
      "gear, no load, kg*m^2) must be positive; got 0"),
 ])

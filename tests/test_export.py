@@ -59,8 +59,9 @@ def test_m_script_names_and_closed_loop_in_octave(tmp_path, octave):
                            " printf('%.17g\\n', sort(real(eig(A - B*K))));")
     lines = out.split()
     assert lines[:5] == ["theta", "alpha", "theta_dot", "alpha_dot", "rotary-flexible-joint"]
-    # Octave's own eigenvalues of A - B K are the workbook's poles
-    np.testing.assert_allclose(sorted(float(v) for v in lines[5:]), [-40, -30, -12, -12],
+    # Octave's own eigenvalues of A - B K are the lab's poles: zeta 0.75, wn 14 rad/s
+    # (real part -10.5) and the workbook's -30, -40
+    np.testing.assert_allclose(sorted(float(v) for v in lines[5:]), [-40, -30, -10.5, -10.5],
                                rtol=1e-8)
 
 

@@ -5,12 +5,14 @@ by run_tracking on a LinearModelRig, as ``flexlab run`` simulates.
 """
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
 
 import flexlab
 import flexlab.simulation as simulation
+from flexlab.design.place import desired_poles, place
 from flexlab.errors import DesignError
 from flexlab.labs import rotary_flexible_joint as joint
 from flexlab.labs import rotary_flexible_link as link
@@ -67,7 +69,8 @@ def test_a_run_a_safety_limit_stops_ends_at_the_same_sample_on_both_paths():
                      setup)
     assert got.run.meta["simulation_path"] == "compiled engine"
     assert ref.stop_reason and ref.stop_reason.startswith("stopped at t = ")
-    assert "|alpha| = 3.0 deg exceeded the 3.0 deg limit" in ref.stop_reason
+    assert re.search(r"\|alpha\| = 3\.\d deg exceeded the 3\.0 deg limit; output set to 0 V$",
+                     ref.stop_reason)
     _same(got, ref)
     assert not got.passed
 
@@ -75,15 +78,17 @@ def test_a_run_a_safety_limit_stops_ends_at_the_same_sample_on_both_paths():
 COMPILED_LOOP = "experiment loop, compiled (linear controller form)"
 
 
-@pytest.mark.parametrize("estimator, path", [("filtered derivative", "compiled engine"),
-                                             ("high-gain observer", COMPILED_LOOP)])
+@pytest.mark.parametrize("estimator, path", [("filtered-derivative", "compiled engine"),
+                                             ("high-gain-observer", COMPILED_LOOP)])
 def test_the_joint_uses_the_engine_only_with_filtered_derivatives(estimator, path):
     got = flexlab.simulate("rotary-flexible-joint", {"estimator": estimator})
     setup = joint.RotaryFlexibleJointConfig().tracking_setup()
-    gain = joint.default_design(joint.nominal_parameters()).gain  # the workbook's poles
+    model = joint.linear_model(joint.nominal_parameters())  # the studio starts at the
+    gain = place(model, poles=desired_poles(zeta=0.6, wn=20.0, extra=(-30.0, -40.0))).gain
+    # workbook's poles (001 sec. 3.1)
     ref = _reference("rotary-flexible-joint", joint.feedback(
         gain, setup, sample_time_s=DT, cutoff_rad_s=joint.DEFAULT_OBSERVER_CUTOFFS_RAD_S,
-        observers=estimator == "high-gain observer"))
+        observers=estimator == "high-gain-observer"))
     assert got.run.meta["simulation_path"] == path
     _same(got, ref)
 

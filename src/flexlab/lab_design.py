@@ -34,7 +34,7 @@ def lab_design(lab_id: str, *, params: Any = None) -> LabDesign:
     --------
     >>> d = lab_design("rotary-flexible-joint")
     >>> d.reference_states, d.controller["velocity"]
-    (('theta',), 'high-gain observer')
+    (('theta',), 'kalman')
     """
     lab = load_lab(lab_id)
     return lab.default_design(params if params is not None else lab.nominal_parameters())

@@ -145,28 +145,36 @@ def check_distributions(dists: Mapping[str, Any], lab: str) -> dict[str, dict[st
     return out
 
 
-def gain_from_results(path: str | Path) -> tuple[str, np.ndarray]:
-    """The lab and the design gain ``K`` a lab run wrote into its results.json."""
+def gain_from_results(path: str | Path) -> tuple[str, np.ndarray, float]:
+    """The lab, the design gain ``K`` and the integral gain a lab run wrote into its
+    results.json (the LQI's ``K`` and ``Ki`` when the lab has one, as its judged stage
+    uses them; ``Ki`` 0 otherwise)."""
     import json
 
     p = Path(path)
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-        lab, gain = data["lab"], np.asarray(data["design"]["K"], dtype=float).ravel()
+        lab = data["lab"]
+        design = data.get("lqi_design") or data["design"]
+        gain = np.asarray(design["K"], dtype=float).ravel()
+        ki = float(design.get("Ki", 0.0))
     except FileNotFoundError:
         raise DataError(f"no results file {str(p)!r}") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise DataError(f"{str(p)!r} is not a lab's results.json with a design gain "
                         f"(design.K): {exc}") from None
-    return lab, gain
+    return lab, gain, ki
 
 
-def default_gain(lab: str) -> tuple[np.ndarray, str]:
-    """The lab's default design on its nominal parameters, and how it was found
-    (``Lab.default_design``, as ``flexlab run`` designs on the identified model)."""
+def default_gain(lab: str) -> tuple[np.ndarray, str, float]:
+    """The lab's default design on its nominal parameters, how it was found, and its
+    integral gain (``Lab.default_design``, as ``flexlab run`` designs on the identified
+    model; the LQI's ``Ki`` for a lab whose default controller integrates)."""
     contract = _lab(lab)
     design = contract.default_design(contract.nominal_parameters())
-    return design.gain, f"{design.rule} (on the nominal model)"
+    lqi = getattr(design, "lqi", None)
+    ki = float(lqi.Ki) if lqi is not None else 0.0
+    return design.gain, f"{design.rule} (on the nominal model)", ki
 
 
 # --- the runs -----------------------------------------------------------------------------------
@@ -181,6 +189,7 @@ class ChunkTask:
     gain: tuple[float, ...]
     partial: bool
     distributions: Mapping[str, Any] = field(default_factory=dict)
+    integral_gain: float = 0.0
 
 
 def _draw(lab, seed: int, index: int, dists: Mapping[str, Any]):
@@ -200,12 +209,12 @@ def _draw(lab, seed: int, index: int, dists: Mapping[str, Any]):
                              f"unit: {exc}") from None
 
 
-def _setup(lab, gain, partial: bool):
+def _setup(lab, gain, partial: bool, integral_gain: float = 0.0):
     """The lab's tracking setup and the controller form of its full/partial-state stage."""
     setup = lab.config_type().tracking_setup()
     sp = setup.setpoint_samples(1e-3)
     ctrl = lab.runtime_controller(np.asarray(gain, dtype=float), sp, sample_time_s=1e-3,
-                                  partial=partial)
+                                  partial=partial, integral_gain=integral_gain)
     t = np.arange(sp.size) * 1e-3
     return setup, t, ctrl.linear_form(sp.size)
 
@@ -233,16 +242,18 @@ def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     from flexlab.sim.engine import MetricWindows
 
     lab = _lab(task.lab)
-    setup, t, form = _setup(lab, task.gain, task.partial)
+    setup, t, form = _setup(lab, task.gain, task.partial, task.integral_gain)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
                                        band=setup.settling_band,
-                                       band_rule=getattr(setup, "band_rule", "step"))
+                                       band_rule=setup.band_rule)
     rigs = []
     for i in range(task.count):
         tp = _draw(lab, task.seed, task.first + i, task.distributions)
         rigs.append(lab.make_virtual_rig(tp.seed, true_parameters=tp))
+    deflection = setup.derived.get(setup.deflection.signal, setup.deflection.signal)
     res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position.signal,
-                         deflection=setup.deflection.signal, limits=dict(setup.limits.max_abs))
+                         deflection=tuple(deflection) if not isinstance(deflection, str)
+                         else deflection, limits=dict(setup.limits.max_abs))
     return {"settling_time_s": res.settling_time_s, "overshoot_percent": res.overshoot_percent,
             setup.deflection_key: res.max_abs_deflection * setup.deflection.scale,
             "max_abs_voltage_V": res.max_abs_voltage_V,
@@ -324,6 +335,7 @@ class RobustnessResult:
     stopped_at: np.ndarray
     elapsed_s: float
     scheduler: str
+    integral_gain: float = 0.0
 
     @property
     def pass_fraction(self) -> dict[str, float]:
@@ -370,7 +382,8 @@ class RobustnessResult:
         return json_ready({
             "lab": self.lab, "runs": self.runs, "seed": self.seed,
             "twin_seeds": [self.seed, self.seed + self.runs - 1], "elapsed_s": self.elapsed_s,
-            "scheduler": self.scheduler, "gain": list(self.gain), "design": self.design,
+            "scheduler": self.scheduler, "gain": list(self.gain),
+            "integral_gain": self.integral_gain, "design": self.design,
             "feedback": "partial-state" if self.partial else "full-state",
             "distributions": dict(self.distributions) or "the twin's own parameter draws",
             "pass_fraction": frac, "all_specs_pass_fraction": self.all_pass_fraction,
@@ -379,7 +392,8 @@ class RobustnessResult:
 
 
 def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] | None = None,
-                   partial: bool = False, distributions: Mapping[str, Any] | None = None,
+                   integral_gain: float = 0.0, partial: bool = False,
+                   distributions: Mapping[str, Any] | None = None,
                    scheduler: str | None = None, dask_local: bool = False,
                    dask_processes: bool = True, chunk_runs: int = CHUNK_RUNS,
                    workers: int | None = None,
@@ -395,7 +409,9 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     seed : int
         The first unit's twin seed.
     gain : sequence of float, optional
-        ``K`` on ``[theta, alpha, theta_dot, alpha_dot]``; default :func:`default_gain`.
+        ``K`` on the lab's states; default :func:`default_gain` (with its integral gain).
+    integral_gain : float
+        ``Ki`` of a lab whose controller integrates (with ``gain``; 0: none).
     partial : bool
         Partial-state feedback instead of full-state.
     distributions : mapping, optional
@@ -429,7 +445,7 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     dists = check_distributions(distributions, lab) if distributions else {}
     if gain is None:
         say("designing the lab's default controller on the nominal model")
-        K, design = default_gain(lab)
+        K, design, integral_gain = default_gain(lab)
     else:
         K, design = np.asarray(gain, dtype=float).ravel(), "given"
         states = contract.linear_model(contract.nominal_parameters()).states
@@ -437,8 +453,10 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
             raise DesignError(f"the gain needs {len(states)} finite entries "
                               f"({', '.join(states)}); got {list(np.asarray(gain).ravel())}")
     step = max(1, int(chunk_runs))
+    if not math.isfinite(float(integral_gain)):
+        raise DesignError(f"the integral gain must be finite; got {integral_gain!r}")
     tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
-                       bool(partial), dists) for i in range(0, runs, step)]
+                       bool(partial), dists, float(integral_gain)) for i in range(0, runs, step)]
     say(f"{runs} twin units in {len(tasks)} chunks")
     if workers is None:
         workers = 1
@@ -448,4 +466,4 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K), design,
                             bool(partial), dists,
                             tuple(contract.config_type().tracking_setup().specs), values, stopped,
-                            time.perf_counter() - t0, where)
+                            time.perf_counter() - t0, where, float(integral_gain))

@@ -24,7 +24,7 @@ Examples
 --------
 >>> stage = simulate("rotary-flexible-link", {"q1": 400, "q2": 700, "q3": 3, "q4": 0.5})
 >>> stage.run.meta["simulation_path"], round(stage.metrics.settling_time_s, 3)
-('compiled engine', 0.447)
+('compiled engine', 0.648)
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ def _engine_for(request: SimulationRequest, ctrl) -> tuple[Any, Any] | None:
                  for m in request.models), positions, tuple(ctrl.derivative_cutoff_rad_s),
            ctrl.zero_at_start, request.sample_time_s, request.max_voltage_V, repr(setup.setpoint),
            setup.duration_s, setup.settling_band, tuple(sorted(setup.limits.max_abs.items())),
-           setup.deflection.signal)
+           setup.deflection.signal, setup.band_rule)
     if key in _ENGINES:
         _ENGINES.move_to_end(key)
         return _ENGINES[key]

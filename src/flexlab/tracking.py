@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,7 +36,7 @@ from flexlab.analysis.step_metrics import TrackingMetrics, tracking_metrics
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import Controller, SafetyLimits, run_experiment
 from flexlab.runs import Run
-from flexlab.signals import SquareWave, sample_times
+from flexlab.signals import SquareWave, measured_slew_per_s, sample_times
 from flexlab.units import DEG_PER_RAD
 
 __all__ = ["Quantity", "TrackingSetup", "TrackingStage", "angle", "failed_metrics", "length",
@@ -101,6 +102,10 @@ class TrackingSetup:
     derived : mapping
         Signals computed after the run as differences, ``{name: (a, b)}`` for
         ``name = a - b`` (the cart's spring deflection ``dx = x_2 - x_c``).
+    band_rule : {"step", "level"}
+        What ``settling_band`` is a fraction of: the step size, or the commanded level
+        (the workbooks' rule; :data:`flexlab.analysis.step_metrics.BAND_RULES`).  Each
+        stage also reports the settling time by the other rule, labelled.
     """
 
     setpoint: SquareWave
@@ -111,6 +116,12 @@ class TrackingSetup:
     position: Quantity = field(default_factory=lambda: angle("theta", "servo angle θ"))
     deflection: Quantity = field(default_factory=lambda: angle("alpha", "link deflection α"))
     derived: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    band_rule: str = "step"
+
+    @property
+    def other_band_rule(self) -> str:
+        """The band rule reported beside :attr:`band_rule`."""
+        return "step" if self.band_rule == "level" else "level"
 
     @property
     def deflection_key(self) -> str:
@@ -148,6 +159,9 @@ class TrackingStage:
     metrics: TrackingMetrics
     specs: dict[str, SpecResult]
     setup: TrackingSetup
+    #: The run measured by the setup's other band rule (``None``: not measurable, e.g.
+    #: a step to 0 has no level band).
+    other_band: TrackingMetrics | None = None
 
     @property
     def passed(self) -> bool:
@@ -164,8 +178,17 @@ class TrackingStage:
         m, s = self.metrics, self.setup
         pos, defl = s.position, s.deflection
         u = pos.unit
+        other = {} if self.other_band is None else {
+            f"settling_time_{self.other_band.band_rule}_band_s": self.other_band.settling_time_s}
+        setpoint = self.run.signals.get("setpoint")
+        slew = math.nan
+        if setpoint is not None and setpoint.size > 1 and np.all(np.isfinite(setpoint)):
+            slew = pos.show(measured_slew_per_s(self.run.time, setpoint))
         return {
             "settling_time_s": m.settling_time_s,
+            "settling_band_rule": m.band_rule,
+            **other,
+            f"setpoint_measured_slew_{u}_s": slew,
             "overshoot_percent": m.overshoot_percent,
             s.deflection_key: defl.show(m.max_abs_deflection),
             "max_abs_voltage_V": m.max_abs_voltage_V,
@@ -195,11 +218,11 @@ class TrackingStage:
         return {k: d[k] for k in keys}
 
 
-def failed_metrics(band: float) -> TrackingMetrics:
+def failed_metrics(band: float, band_rule: str = "step") -> TrackingMetrics:
     """Metrics of a run a safety limit stopped: every specification fails."""
     inf = float("inf")
     return TrackingMetrics(inf, inf, float("nan"), inf, inf, band, (),
-                           "run stopped by a safety limit: not measured")
+                           "run stopped by a safety limit: not measured", band_rule=band_rule)
 
 
 def run_tracking(name: str, rig: Rig, controller: Controller, setup: TrackingSetup, *,
@@ -225,13 +248,42 @@ def stage_of_run(name: str, run: Run, setup: TrackingSetup) -> TrackingStage:
     (every specification fails when a safety limit stopped the run) and the checks."""
     if setup.derived:
         run = run.with_signals(**{k: run[a] - run[b] for k, (a, b) in setup.derived.items()})
+    other = None
     if run.meta.get("stop_reason"):
-        metrics = failed_metrics(setup.settling_band)
+        metrics = failed_metrics(setup.settling_band, setup.band_rule)
     else:
-        metrics = tracking_metrics(run.time, run[setup.position.signal],
-                                   steps=setup.setpoint.steps(setup.duration_s),
-                                   band=setup.settling_band,
-                                   deflection=run[setup.deflection.signal],
-                                   voltage=run["voltage_demand"])
+        steps = setup.setpoint.steps(setup.duration_s)
+
+        def measure(rule: str) -> TrackingMetrics:
+            return tracking_metrics(run.time, run[setup.position.signal], steps=steps,
+                                    band=setup.settling_band, band_rule=rule,
+                                    deflection=run[setup.deflection.signal],
+                                    voltage=run["voltage_demand"])
+
+        metrics = measure(setup.band_rule)
+        try:
+            other = measure(setup.other_band_rule)
+        except ValueError:  # a step to 0 has no level band
+            other = None
     return TrackingStage(name, run, metrics, check_specs(setup.specs, setup.spec_values(metrics)),
-                         setup)
+                         setup, other)
+
+
+def voltage_ripple_rms(run: Run, *, window_s: float = 0.02) -> float:
+    """RMS of a run's voltage demand about its moving average over ``window_s``: how much
+    estimator noise (encoder counts, gauge noise) reaches the motor.
+
+    Examples
+    --------
+    >>> k = np.arange(2000)  # +-0.1 V flipping every 2 ms about a steady 0 V
+    >>> run = Run(k * 1e-3, {"voltage_demand": 0.1 * np.where(k // 2 % 2, -1.0, 1.0)},
+    ...           {"sample_time_s": 1e-3})
+    >>> round(voltage_ripple_rms(run), 3)
+    0.1
+    """
+    v = np.asarray(run["voltage_demand"], dtype=float)
+    n = max(1, int(round(window_s / run.meta["sample_time_s"])))
+    if v.size <= 2 * n or not np.all(np.isfinite(v)):
+        return float("nan")
+    smooth = np.convolve(v, np.ones(n) / n, mode="same")
+    return float(np.sqrt(np.mean((v - smooth)[n:-n] ** 2)))

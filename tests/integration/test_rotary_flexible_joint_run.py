@@ -30,15 +30,23 @@ def test_identified_stiffness_within_5_percent_of_the_twin(lab_run):
 
 def test_design_places_the_specified_poles(lab_run):
     _, r = lab_run
-    d = r["design"]
-    want = np.sort_complex([-12 + 16j, -12 - 16j, -30, -40])
-    got = np.sort_complex([complex(a, b) for a, b in d["closed_loop_poles"]])
-    np.testing.assert_allclose(got, want, rtol=1e-8)
-    A, B = np.array(r["model"]["A"]), np.array(r["model"]["B"])
-    ref = scipy.signal.place_poles(A, B, want).gain_matrix.ravel()
-    np.testing.assert_allclose(d["K"], ref, rtol=1e-6)
-    for key in ("T", "Tc", "W", "Kc", "A_companion", "B_companion", "characteristic_polynomial"):
-        assert key in d
+    # the default: zeta 0.75, wn 14 rad/s (-10.5 +- 9.26j) with the workbook's -30 and -40;
+    # the workbook's own zeta 0.6, wn 20 (-12 +- 16j) is designed as workbook_design
+    wd = 14 * np.sqrt(1 - 0.75**2)
+    for d, want in ((r["design"], [-10.5 + wd * 1j, -10.5 - wd * 1j, -30, -40]),
+                    (r["workbook_design"], [-12 + 16j, -12 - 16j, -30, -40])):
+        want = np.sort_complex(want)
+        got = np.sort_complex([complex(a, b) for a, b in d["closed_loop_poles"]])
+        np.testing.assert_allclose(got, want, rtol=1e-8)
+        A, B = np.array(r["model"]["A"]), np.array(r["model"]["B"])
+        ref = scipy.signal.place_poles(A, B, want).gain_matrix.ravel()
+        np.testing.assert_allclose(d["K"], ref, rtol=1e-6)
+        for key in ("T", "Tc", "Tc_inv", "W", "Kc", "A_companion", "B_companion",
+                    "characteristic_polynomial"):
+            assert key in d
+        # workbook 001: W = T Tc^-1 and K = Kc W^-1
+        np.testing.assert_allclose(d["W"], np.array(d["T"]) @ np.array(d["Tc_inv"]), rtol=1e-9)
+        np.testing.assert_allclose(np.array(d["Kc"]) @ np.linalg.inv(d["W"]), d["K"], rtol=1e-6)
 
 
 def test_every_spec_passes_in_simulation_and_on_the_rig(lab_run):
@@ -47,19 +55,34 @@ def test_every_spec_passes_in_simulation_and_on_the_rig(lab_run):
         s = r[stage]
         assert set(s["specs"]) == set(SPECS)
         assert s["settling_band_percent"] == pytest.approx(4.0)
-        assert s["all_specs_pass"], (stage, s["specs"])
-        assert len(s["steps"]) == 4
-    # without the arm feedback the arm swings more
-    assert (r["partial_state"]["max_abs_deflection_deg"]
-            > r["full_state"]["max_abs_deflection_deg"])
+        assert s["settling_band_rule"] == "level"
+        assert s["setpoint_measured_slew_deg_s"] == pytest.approx(2000.0, rel=1e-9)
+        assert len(s["steps"]) == 6
+    for stage in ("simulation", "full_state"):
+        assert r[stage]["all_specs_pass"], (stage, r[stage]["specs"])
+    # without the arm feedback the arm swings longer: partial state settles too slowly
+    assert not r["partial_state"]["specs"]["settling_time"]["pass"]
+    assert (r["partial_state"]["settling_time_s"] > r["full_state"]["settling_time_s"] + 0.1)
 
 
-def test_observer_compared_with_the_filtered_derivative(lab_run):
+def test_the_workbook_poles_fail_at_the_workbooks_setpoint(lab_run):
+    _, r = lab_run
+    wb = r["workbook_design"]
+    for stage in ("simulation", "full_state"):
+        assert not wb[stage]["specs"]["deflection"]["pass"]
+        assert not wb[stage]["specs"]["voltage"]["pass"]
+        assert wb[stage]["max_abs_deflection_deg"] > 14.0
+
+
+def test_the_estimators_compared(lab_run):
     _, r = lab_run
     ve = r["velocity_estimation"]
-    assert ve["observer"]["all_specs_pass"] and ve["filtered_derivative"]["all_specs_pass"]
-    assert ve["observer"]["voltage_ripple_rms_V"] < ve["filtered_derivative"][
-        "voltage_ripple_rms_V"]
+    assert ve["estimator"] == "kalman"
+    for name in ("kalman", "observer", "filtered_derivative"):
+        assert ve[name]["all_specs_pass"], name
+    # model-based < second-order observer < first-order filter in encoder-count ripple
+    assert (ve["kalman"]["voltage_ripple_rms_V"] < ve["observer"]["voltage_ripple_rms_V"]
+            < ve["filtered_derivative"]["voltage_ripple_rms_V"])
 
 
 def test_outputs_and_the_identify_command_on_them(lab_run, capsys):

@@ -44,7 +44,33 @@ def test_results_json_has_the_promised_fields(lab_run):
         assert set(s["specs"]) == set(SPECS)
         for spec in s["specs"].values():
             assert set(spec) >= {"limit", "value", "pass"}
-        assert len(s["steps"]) == 4  # 0->30, 30->-30, -30->30, 30->-30
+        # 10 s (seed 003): 0->30 and five +-30 steps; the seventh, cut at 10 s, is not measured
+        assert len(s["steps"]) == 6
+        assert s["settling_band_rule"] == "level"
+        assert s["setpoint_measured_slew_deg_s"] == pytest.approx(3000.0, rel=1e-9)
+        assert s["settling_time_step_band_s"] <= s["settling_time_s"]
+
+
+def test_the_workbook_procedure_and_its_comparisons_are_recorded(lab_run):
+    out, r = lab_run
+    # q3 tuned in simulation, the simulation's design run on the rig, q3 tuned on the rig
+    sim, rig = r["simulation_design"], r["design"]["rig_tuning"]
+    assert len(sim["tuning"]["trials"]) == len(rig["trials"]) == 8
+    assert set(sim["on_the_rig"]["specs"]) == set(SPECS)
+    assert r["design"]["weights"]["chosen_q"][2] == rig["chosen"]["q"][2]
+    for i in range(1, 9):
+        assert (out / "data" / f"rig_tuning_trial_{i}.csv").is_file()
+    # the estimators side by side, and seed 003's own specification set
+    assert r["estimation"]["estimator"] == "kalman"
+    assert set(r["estimation"]["full_state_filtered_derivative"]["specs"]) == set(SPECS)
+    assert r["full_state"]["controller"]["estimator"]["type"].startswith("steady-state Kalman")
+    s003 = r["spec_set_003"]
+    assert s003["settings"]["step_deg"] == 30.0 and set(s003["specs"]) == {
+        "settling_time_s", "overshoot_percent", "max_abs_deflection_deg",
+        "max_abs_voltage_V"}
+    # a pure 30 deg step asks K1 * 30 deg of the motor at t = 0
+    assert s003["metrics"]["max_abs_voltage_V"] == pytest.approx(
+        r["design"]["K"][0] * np.pi / 6, rel=1e-9)
 
 
 def test_identified_stiffness_within_5_percent_of_the_twin(lab_run):

@@ -101,9 +101,9 @@ def test_the_plotted_points_are_samples_of_the_run(link):
     stage = link.current.stage
     cols = trace_columns(stage)
     step = plot_stride(stage.run.time.size)
-    assert step == 4 and cols["t"].size == 1515
-    np.testing.assert_array_equal(cols["position"], np.degrees(stage.run["theta"])[::4])
-    np.testing.assert_array_equal(cols["voltage"], stage.run["voltage_demand"][::4])
+    assert step == 5 and cols["t"].size == 2000  # 10 s at 1 kHz, every 5th sample
+    np.testing.assert_array_equal(cols["position"], np.degrees(stage.run["theta"])[::5])
+    np.testing.assert_array_equal(cols["voltage"], stage.run["voltage_demand"][::5])
     band = band_columns(link.band, stage)
     assert np.all(band["deflection_lo"] <= cols["deflection"])
     assert np.all(band["deflection_hi"] >= cols["deflection"])

@@ -64,9 +64,9 @@ def test_the_joint_places_workbook_001s_poles():
     m = lab.linear_model(params)
     ref = scipy.signal.place_poles(m.A, m.B, [-12 + 16j, -12 - 16j, -30, -40]).gain_matrix
     np.testing.assert_allclose(d.gain, ref.ravel(), rtol=1e-6)
-    assert d.controller["velocity"] == "high-gain observer"
-    d2 = lab.design_space().make(params, {"estimator": "filtered derivative"})
-    assert d2.controller["velocity"] == "filtered derivative"
+    assert d.controller["velocity"] == "high-gain-observer"
+    d2 = lab.design_space().make(params, {"estimator": "filtered-derivative"})
+    assert d2.controller["velocity"] == "filtered-derivative"
     assert d2.make_controller(np.zeros(3), sample_time_s=1e-3).derivative_cutoff_rad_s
 
 

@@ -26,8 +26,9 @@ def test_a_run_is_the_lab_stage_on_that_twin_seed(study):
     # run 2 of a study with seed 20 is the twin unit of seed 22, tracked as the lab does
     config = link_lab.LabConfig()
     setup = config.tracking_setup()
-    controller = link_lab.feedback(np.array(K), setup, sample_time_s=1e-3,
-                                   derivative_cutoff_rad_s=config.derivative_cutoff_rad_s)
+    # the lab's own controller: its estimator (the Kalman filter of the nominal model)
+    controller = link_lab.runtime_controller(np.array(K), setup.setpoint_samples(1e-3),
+                                             sample_time_s=1e-3, config=config)
     stage = run_tracking("full_state", VirtualFlexibleLinkRig(seed=22), controller, setup)
     d = stage.to_dict()
     for key in ("settling_time_s", "overshoot_percent", "max_abs_deflection_deg",
@@ -84,9 +85,31 @@ def test_distributions_from_a_toml_file(tmp_path):
     assert TwinParameters.draw(0).Ks != 0.95
 
 
+def test_the_carts_study_runs_its_lqi_with_the_integrator():
+    # run 1 of a study with seed 0 is the cart twin of seed 1 tracked by the lab's LQI stage
+    from flexlab.labs import linear_flexible_joint as cart
+    from flexlab.rigs.virtual_linear import VirtualLinearFlexibleJointRig
+
+    study = run_robustness("linear-flexible-joint", runs=2, seed=0)
+    assert study.integral_gain > 0
+    config = cart.LinearFlexibleJointConfig()
+    setup = config.tracking_setup()
+    ctrl = cart.runtime_controller(np.array(study.gain), setup.setpoint_samples(1e-3),
+                                   sample_time_s=1e-3, integral_gain=study.integral_gain,
+                                   config=config)
+    stage = run_tracking("lqi_rig", VirtualLinearFlexibleJointRig(seed=1), ctrl, setup)
+    d = stage.to_dict()
+    for key in ("settling_time_s", "overshoot_percent", "max_abs_deflection_mm",
+                "max_abs_voltage_V"):
+        assert study.values[key][1] == pytest.approx(d[key], abs=1e-9), key
+    # the plain integrator's overshoot, as the lab reports it (docs/labs/linear-flexible-joint.md)
+    assert study.values["overshoot_percent"][1] > 10
+
+
 def test_bad_requests_are_refused_with_one_line():
-    with pytest.raises(DesignError, match="linear-flexible-joint's is not linear"):
-        run_robustness("linear-flexible-joint", runs=2)
+    with pytest.raises(DesignError, match="the integral gain must be finite"):
+        run_robustness("linear-flexible-joint", runs=2, gain=(1.0, 1.0, 1.0, 1.0),
+                       integral_gain=float("nan"))
     with pytest.raises(DesignError, match="--runs must be a positive integer"):
         run_robustness("rotary-flexible-link", runs=0, gain=K)
     with pytest.raises(DesignError, match="the gain needs 4 finite entries"):
@@ -96,7 +119,8 @@ def test_bad_requests_are_refused_with_one_line():
 def test_gain_from_results_and_the_report(study, tmp_path):
     p = tmp_path / "results.json"
     p.write_text(json.dumps({"lab": "rotary-flexible-link", "design": {"K": list(K)}}))
-    lab, gain = gain_from_results(p)
+    lab, gain, ki = gain_from_results(p)
+    assert ki == 0.0
     assert lab == "rotary-flexible-link" and gain.tolist() == list(K)
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(DataError, match="not a lab's results.json"):

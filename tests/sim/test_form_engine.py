@@ -27,7 +27,8 @@ def case():
     models = [lab.linear_model(p.replace(Ks=p.Ks * f)) for f in (0.9, 1.0, 1.1)]
     gain = lqr(models[1], Q=np.diag(lab.DEFAULT_Q), R=1.0).gain
     t = sample_times(setup.duration_s, 1e-3)
-    win = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s), band=0.02)
+    win = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s), band=0.02,
+                                 band_rule=setup.band_rule)
     return setup, models, gain, t, win
 
 

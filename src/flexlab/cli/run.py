@@ -23,6 +23,25 @@ _DESIGN_OPTIONS = (
 )
 
 
+def _slew(text: str) -> float | None:
+    if text.strip().lower() == "none":
+        return None
+    value = _one_number(text, "--slew")
+    if not value > 0:
+        raise SpecificationError(f"--slew is the rate limiter's slew per second on the unit "
+                                 f"wave, positive (the workbooks' 100), or 'none' for a plain "
+                                 f"square wave; got {text}")
+    return value
+
+
+#: Experiment settings of ``run`` -> the configuration field each sets and its parser.
+_SETTING_OPTIONS = (
+    ("--slew", "slew_per_s", _slew),
+    ("--band-rule", "band_rule", str),
+    ("--estimator", "estimator", str),
+)
+
+
 def _one_number(text: str, option: str) -> float:
     values = parse_numbers(text, option)
     if len(values) != 1:
@@ -50,6 +69,13 @@ def _design_options(args, lab) -> dict[str, Any]:
                               if name == "integrator" else
                               f"{lab.id} takes no {flag}: it designs its gain by "
                               f"{lab.design_method} ({hint})")
+        options[name] = parse(text)
+    for flag, name, parse in _SETTING_OPTIONS:
+        text = getattr(args, name)
+        if text is None:
+            continue
+        if name not in fields:
+            raise SpecificationError(f"{lab.id} takes no {flag}")
         options[name] = parse(text)
     return options
 
@@ -80,8 +106,8 @@ def cmd_run(args) -> int:
                                **_design_options(args, lab)}
     if args.band is not None:  # else the lab's own band (2 % link, 4 % joint, 5 % cart)
         if not 0 < args.band < 100:
-            raise SpecificationError(f"--band is a percentage of the step in (0, 100), e.g. 2 "
-                                     f"or 5; got {args.band:g}")
+            raise SpecificationError(f"--band is a percentage in (0, 100), e.g. 2 or 5; got "
+                                     f"{args.band:g}")
         options["settling_band"] = args.band / 100.0
     config = lab.make_config(**options)
     lab.check_config(config)  # weights and options, before any experiment
@@ -129,7 +155,20 @@ def add_parsers(sub) -> None:
                     help="the LQI's integrator (labs with an LQI stage): plain, the "
                     "workbook's (default); conditional and delayed are named deviations")
     sp.add_argument("--band", type=float, default=None, metavar="PERCENT",
-                    help="settling band in percent of the step (default: the lab's, 2 for the "
-                    "link, 4 for the joint, 5 for the cart)")
+                    help="settling band in percent of the commanded level (of the step with "
+                    "--band-rule step; default: the lab's, 2 for the link, 4 for the joint, "
+                    "5 for the cart)")
+    sp.add_argument("--band-rule", dest="band_rule", choices=("level", "step"),
+                    help="what the band is a percentage of: the commanded level (the "
+                    "workbooks', default) or the step size (a named deviation)")
+    sp.add_argument("--slew", dest="slew_per_s", metavar="S",
+                    help="the setpoint's rate limiter: slew per second on the unit square wave "
+                    "before the amplitude gain (the workbooks' 100 for the rotary labs), or "
+                    "'none' for a plain square wave (the cart's default)")
+    sp.add_argument("--estimator", choices=("kalman", "high-gain-observer",
+                                            "filtered-derivative"),
+                    help="the rotary labs' state estimate: the Kalman filter of the identified "
+                    "model (default, a named deviation), the workbooks' filtered derivative "
+                    "(link) or high-gain observer (joint); the others run beside it")
     add_common(sp, lab_required=False)
     sp.set_defaults(func=cmd_run, run_parser=sp)

@@ -14,7 +14,7 @@ Examples
 >>> s = TuningSession("rotary-flexible-link", band=False)
 >>> cols = trace_columns(s.current.stage)
 >>> sorted(cols), cols["t"].size
-(['deflection', 'position', 'setpoint', 't', 'voltage'], 1515)
+(['deflection', 'position', 'setpoint', 't', 'voltage'], 2000)
 """
 
 from __future__ import annotations

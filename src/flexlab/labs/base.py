@@ -160,6 +160,10 @@ class Lab:
         ``() -> DesignSpace`` (:mod:`flexlab.labs.design_space`): the lab's design method
         as knobs with the workbook's starting values and a function that designs from
         them (``flexlab studio``, :func:`flexlab.simulate` with knob values).
+    workbook_settings : callable, optional
+        ``(config) -> sequence of Setting`` (:mod:`flexlab.labs.settings`): the run's
+        settings beside the workbook's, with their sources; results.json lists them and
+        names the deviations.
     """
 
     id: str
@@ -187,6 +191,7 @@ class Lab:
     frequency_analysis: bool = False
     frequency_analysis_note: str = ""
     design_space: Callable[[], Any] | None = None
+    workbook_settings: Callable[[Any], Any] | None = None
 
     def config_fields(self) -> tuple[str, ...]:
         """Names of the options :attr:`config_type` takes."""
@@ -286,6 +291,10 @@ class LabResult:
     def to_dict(self) -> dict[str, Any]:
         """The results as plain data (numbers may still be inf/nan: see ``flexlab.jsonio``)."""
         out = self.header()
+        if self.lab.workbook_settings is not None:
+            from flexlab.labs.settings import settings_part
+
+            out.update(settings_part(self.lab.workbook_settings(self.config)))
         out.update({k: to_plain(v) for k, v in self.parts.items()})
         out.update({k: v.to_dict() for k, v in self.stages.items()})
         out["summary"] = {k: v.passed for k, v in self.stages.items()}

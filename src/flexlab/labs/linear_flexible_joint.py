@@ -42,7 +42,7 @@ from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits, run_experiment
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.signals import SquareWave
+from flexlab.signals import SquareWave, workbook_square_wave
 from flexlab.tracking import TrackingSetup, TrackingStage, length, run_tracking
 
 K_EC = float(IP02_IO["K_EC_m_per_count"])
@@ -115,10 +115,16 @@ class LinearFlexibleJointConfig(base.LabConfig):
     rate_limit_mm_s : float or None
         A rate limit on the setpoint; ``None`` (the default, as the workbook's setpoint
         steps in one sample); any value is a deviation the results record.
+    slew_per_s : float or None
+        A rate limiter on the unit wave before the amplitude gain, as the rotary labs'
+        (``flexlab run --slew``); ``None`` (the default): the workbook's plain square wave.
     tracking_duration_s : float
         Length of each tracking run (two periods).
     settling_band : float
         Settling band fraction (the lab: 5 %).
+    band_rule : {"level", "step"}
+        The band as a fraction of the commanded level (the default: 5 % of 20 mm, +-1 mm)
+        or of the step (flexlab 0.1.0's, +-2 mm).
     integrator : {"plain", "conditional", "delayed"}
         The LQI's integrator (:data:`flexlab.control.integral.INTEGRATORS`); ``"plain"``
         (the default) is the workbook's, the others are named deviations.
@@ -143,8 +149,10 @@ class LinearFlexibleJointConfig(base.LabConfig):
     amplitude_mm: float = 20.0
     frequency_Hz: float = 0.33
     rate_limit_mm_s: float | None = None
+    slew_per_s: float | None = None
     tracking_duration_s: float = 6.06
     settling_band: float = 0.05
+    band_rule: str = "level"
     integrator: str = "plain"
     integral_band_mm: float | None = None
     integral_delay_s: float | None = None
@@ -159,8 +167,8 @@ class LinearFlexibleJointConfig(base.LabConfig):
     def setpoint(self) -> SquareWave:
         """The load-cart setpoint (m)."""
         rate = None if self.rate_limit_mm_s is None else self.rate_limit_mm_s / 1e3
-        return SquareWave(amplitude=self.amplitude_mm / 1e3, frequency_Hz=self.frequency_Hz,
-                          rate_limit_per_s=rate)
+        return workbook_square_wave(self.amplitude_mm / 1e3, frequency_Hz=self.frequency_Hz,
+                                    slew_per_s=self.slew_per_s, rate_limit_per_s=rate)
 
     def tracking_setup(self) -> TrackingSetup:
         """The load cart's square-wave tracking experiment with the lab's specs and limits."""
@@ -169,7 +177,7 @@ class LinearFlexibleJointConfig(base.LabConfig):
                              limits=SafetyLimits({"x_c": X_C_LIMIT_M}),
                              position=length("x_2", "load cart x_2"),
                              deflection=length("dx", "spring deflection dx = x_2 - x_c"),
-                             derived={"dx": ("x_2", "x_c")})
+                             derived={"dx": ("x_2", "x_c")}, band_rule=self.band_rule)
 
     def weights(self) -> tuple[tuple[float, ...], float]:
         """The LQR weights ``(q1..q4, r)`` after the user's choices."""
@@ -221,6 +229,11 @@ LabConfig = LinearFlexibleJointConfig
 
 def check_config(config: LinearFlexibleJointConfig) -> None:
     """Refuse bad weights before any experiment runs (raises DesignError)."""
+    from flexlab.analysis.step_metrics import BAND_RULES
+
+    if config.band_rule not in BAND_RULES:
+        raise DesignError(f"unknown band rule {config.band_rule!r}; choose "
+                          f"{' or '.join(repr(r) for r in BAND_RULES)}")
     q, r = config.weights()
     diagonal_weights(q, r, 4)
     q5, r5 = config.lqi_weights()
@@ -608,6 +621,13 @@ def design_space():
                "x_2 error"))
 
 
+def workbook_settings(config):
+    """The run's settings beside workbook 004's (:mod:`flexlab.labs.settings`)."""
+    from flexlab.labs.settings import cart_settings
+
+    return cart_settings(config)
+
+
 def _build_report(result: LabResult, **options):
     """The lab's report (see :func:`flexlab.report.lab_report.build_report`)."""
     from flexlab.report.linear_flexible_joint import build
@@ -626,4 +646,5 @@ LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           design_space=design_space,
           frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
           "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
-          "0, 0], not analysed yet")
+          "0, 0], not analysed yet",
+          workbook_settings=workbook_settings)

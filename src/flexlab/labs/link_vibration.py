@@ -62,11 +62,12 @@ __all__ = ["CHIRP", "FREE_OSCILLATION_LOCATIONS", "beam_theory", "chirp_experime
 CHIRP = Chirp(amplitude=1.5, start_Hz=0.1, stop_Hz=24.1, duration_s=60.0)
 #: Where the link is perturbed in the repeated free oscillations (lab 003, Part 1).
 FREE_OSCILLATION_LOCATIONS = ("tip", "middle", "base")
-#: Sine amplitudes (V) of the mode-shape experiment, per mode: small at the first mode,
-#: whose resonance moves the link a lot; 2 V at the second rather than the lab's 3 V, as
-#: the gauge reads mode 2 about six times amplified and 3 V brings some units' reading to
-#: 16-17 deg, too close to the 25 deg limit for a softer unit.
-MODE_SINE_AMPLITUDES_V = (1.0, 2.0)
+#: Sine amplitudes (V) of the mode-shape experiment, per mode: the sine block's amplitude
+#: of seed 003 part A ("Amplitude is 3").  The 25 deg software limit still guards the
+#: link: a unit whose resonance bends it further is stopped and the stage says so.
+MODE_SINE_AMPLITUDES_V = (3.0, 3.0)
+#: Length of each mode-shape sine (seed 003 part A: "at least 20 seconds").
+MODE_SINE_DURATION_S = 20.0
 
 
 # --- beam theory -----------------------------------------------------------------------------
@@ -291,28 +292,42 @@ def initial_conditions(run: Run, *, n_samples: int = 10) -> np.ndarray:
 
 
 def simulate_from_measurement(model, gain, run: Run, *, partial: bool, setpoint,
-                              derivative_cutoff_rad_s, lab: str, n_samples: int = 10) -> Run:
-    """The closed loop on ``model`` with the measured run's setpoint, from its initial state."""
+                              make_controller: Callable[..., Any], lab: str,
+                              n_samples: int = 10) -> Run:
+    """The closed loop on ``model`` with the measured run's setpoint, from its initial state.
+
+    ``make_controller(gain, setpoint, partial)`` is the stage's controller (the same
+    estimate as on the rig)."""
     x0 = initial_conditions(run, n_samples=n_samples)
     dt = float(run.time[1] - run.time[0])
     rig = LinearModelRig(model, lab=lab, sample_time_s=dt, x0=x0)
     duration = float(run.time[-1] + dt)
-    ctrl = StateFeedback(gain, positions=("theta", "alpha"), setpoint=setpoint, sample_time_s=dt,
-                         derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial,
-                         zero_at_start=("alpha",))
-    sim = run_experiment(rig, ctrl, duration_s=duration, meta={"x0": x0.tolist()})
-    return sim
+    ctrl = make_controller(gain, np.asarray(setpoint, dtype=float), partial)
+    return run_experiment(rig, ctrl, duration_s=duration, meta={"x0": x0.tolist()})
+
+
+def filtered_derivative_controller(derivative_cutoff_rad_s) -> Callable[..., Any]:
+    """``make_controller`` of :func:`simulate_from_measurement` with the workbook's filtered
+    derivatives (the gauge zeroed on its first reading)."""
+    def make(gain, setpoint, partial):
+        return StateFeedback(gain, positions=("theta", "alpha"), setpoint=setpoint,
+                             sample_time_s=1e-3, derivative_cutoff_rad_s=derivative_cutoff_rad_s,
+                             partial=partial, zero_at_start=("alpha",))
+
+    return make
 
 
 # --- everything -----------------------------------------------------------------------------
 def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: float,
-                  derivative_cutoff_rad_s, lab: str, free_oscillation_s: float = 5.0,
+                  make_controller: Callable[..., Any], lab: str,
+                  free_oscillation_s: float = 5.0,
                   limit_rad: float | None = None,
                   say: Callable[[str], None] = lambda m: None) -> VibrationResult:
     """The vibration procedures after the closed-loop stages.
 
     ``stages`` are the lab's tracking stages (``full_state`` and ``partial_state`` are
-    simulated again from their measured initial states).  Returns the typed results;
+    simulated again from their measured initial states, with ``make_controller(gain,
+    setpoint, partial)``: the stages' controller).  Returns the typed results;
     their :meth:`~VibrationResult.parts` go into results.json and their runs into the
     data files.
     """
@@ -338,7 +353,8 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: flo
     shapes = []
     for i, p in enumerate(ch.peaks[:2]):
         s = mode_shape_experiment(rig, mode=i + 1, frequency_rad_s=p.frequency_rad_s,
-                                  amplitude_V=MODE_SINE_AMPLITUDES_V[i], limit_rad=limit_rad)
+                                  amplitude_V=MODE_SINE_AMPLITUDES_V[i],
+                                  duration_s=MODE_SINE_DURATION_S, limit_rad=limit_rad)
         if s is not None:
             shapes.append(s)
             runs[f"mode_shape_{i + 1}"] = s.run
@@ -356,7 +372,7 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: flo
         meas = stages[name].run
         sim = simulate_from_measurement(model, design.gain, meas, partial=partial,
                                         setpoint=meas["setpoint"],
-                                        derivative_cutoff_rad_s=derivative_cutoff_rad_s, lab=lab)
+                                        make_controller=make_controller, lab=lab)
         sims[name] = SimulationComparison(meas, sim)
         runs[f"simulation_from_measured_{name}"] = sim
     return VibrationResult(repeated, modes, analyses, sims, runs)

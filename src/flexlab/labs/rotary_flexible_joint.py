@@ -33,7 +33,9 @@ from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rotary_designs import check_estimation
 from flexlab.labs.validation import run_validation
+from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
 from flexlab.params.rotflex import rotary_flexible_joint_nominal
 from flexlab.plants import rotary_flexible_joint as plant
@@ -42,8 +44,14 @@ from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits, run_experiment
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.signals import Chirp, SquareWave, sample_times
-from flexlab.tracking import TrackingSetup, TrackingStage, angle, run_tracking
+from flexlab.signals import Chirp, sample_times, workbook_square_wave
+from flexlab.tracking import (
+    TrackingSetup,
+    TrackingStage,
+    angle,
+    run_tracking,
+    voltage_ripple_rms,
+)
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 001, sec. 3.1 (4 % settling band).
@@ -88,11 +96,30 @@ class RotaryFlexibleJointConfig(base.LabConfig):
     poles : tuple of complex, optional
         The four closed-loop poles; default from ``zeta``, ``wn`` and ``extra_poles``.
     zeta, wn, extra_poles : float, float, tuple
-        Dominant pair and non-dominant poles of sec. 3.1.
-    amplitude_deg, frequency_Hz, rate_limit_deg_s, tracking_duration_s : float
-        The square-wave setpoint and the length of each closed-loop run.
+        Dominant pair and non-dominant poles.  Default 0.75, 14 rad/s, -30, -40: the
+        workbook's -30 and -40 with a slower, better damped dominant pair than its
+        0.6, 20 rad/s (sec. 3.1), whose gain asks about 12.5 V of the amplifier and
+        swings the arm to 16 deg at the workbook's 2000 deg/s edges (a named deviation;
+        see :mod:`flexlab.labs.rotary_designs`).  The workbook's poles are still designed,
+        simulated and run as ``workbook_design``.
+    amplitude_deg, frequency_Hz : float
+        The square-wave setpoint (+-20 deg, 0.33 Hz, sec. 3.4.2).
+    slew_per_s : float or None
+        The rate limiter's slew on the unit wave (seed 003's 100 /s: 2000 deg/s at
+        20 deg); ``None`` for a plain square wave.
+    rate_limit_deg_s : float or None
+        A rate limit on the output instead (deg/s; flexlab 0.1.0 used 286.5).
+    tracking_duration_s : float
+        Length of each closed-loop run (10 s: the simulation keeps "the last 10
+        seconds", sec. 3.4.2).
     settling_band : float
         Settling band as a fraction (0.04 = 4 %, sec. 3.1).
+    band_rule : {"level", "step"}
+        The band as a fraction of the steady-state level (sec. 3.1: "20 +- 0.8
+        degrees") or of the step size (flexlab 0.1.0).
+    estimator : {"kalman", "high-gain-observer", "filtered-derivative"}
+        The state estimate of the simulation and rig stages (the Kalman filter of the
+        identified model is a named deviation); the other two run beside it.
     observer_cutoff_rad_s : tuple of float
         Bandwidths of the high-gain observers of theta_dot and alpha_dot; the comparison
         run uses first-order filtered derivatives with the same bandwidths.
@@ -107,14 +134,17 @@ class RotaryFlexibleJointConfig(base.LabConfig):
     """
 
     poles: tuple[complex, ...] | None = None
-    zeta: float = 0.6
-    wn: float = 20.0
+    zeta: float = 0.75
+    wn: float = 14.0
     extra_poles: tuple[float, ...] = (-30.0, -40.0)
     amplitude_deg: float = 20.0
     frequency_Hz: float = 0.33
-    rate_limit_deg_s: float = 286.5
-    tracking_duration_s: float = 6.06
+    slew_per_s: float | None = 100.0
+    rate_limit_deg_s: float | None = None
+    tracking_duration_s: float = 10.0
     settling_band: float = 0.04
+    band_rule: str = "level"
+    estimator: str = "kalman"
     observer_cutoff_rad_s: tuple[float, float] = DEFAULT_OBSERVER_CUTOFFS_RAD_S
     sweep_amplitude_deg: float = 0.5
     sweep_start_Hz: float = 1.0
@@ -133,14 +163,16 @@ class RotaryFlexibleJointConfig(base.LabConfig):
 
     def tracking_setup(self) -> TrackingSetup:
         """The square-wave tracking experiment with the lab's specs and limits."""
-        wave = SquareWave(amplitude=self.amplitude_deg * RAD_PER_DEG,
-                          frequency_Hz=self.frequency_Hz,
-                          rate_limit_per_s=self.rate_limit_deg_s * RAD_PER_DEG)
+        rate = None if self.rate_limit_deg_s is None else self.rate_limit_deg_s * RAD_PER_DEG
+        wave = workbook_square_wave(self.amplitude_deg * RAD_PER_DEG,
+                                    frequency_Hz=self.frequency_Hz, slew_per_s=self.slew_per_s,
+                                    rate_limit_per_s=rate)
         return TrackingSetup(setpoint=wave, duration_s=self.tracking_duration_s,
                              settling_band=self.settling_band, specs=SPECS,
                              limits=SafetyLimits({"alpha": ARM_LIMIT_RAD}),
                              position=angle("theta", "servo angle θ"),
-                             deflection=angle("alpha", "arm deflection α"))
+                             deflection=angle("alpha", "arm deflection α"),
+                             band_rule=self.band_rule)
 
 
 #: The name the lab's configuration had in flexlab 0.1.0.
@@ -155,6 +187,7 @@ def check_config(config: RotaryFlexibleJointConfig) -> None:
     if any(p.real >= 0 for p in poles):
         raise DesignError(f"every pole must lie in the left half-plane; got "
                           f"{', '.join(str(p) for p in poles)}")
+    check_estimation(config.estimator, ESTIMATORS, config.band_rule)
     if not (config.sweep_start_Hz > 0 and config.sweep_stop_Hz > config.sweep_start_Hz):
         raise DesignError(f"the sweep needs 0 < start < stop; got {config.sweep_start_Hz:g} -> "
                           f"{config.sweep_stop_Hz:g} Hz")
@@ -209,30 +242,40 @@ class SweepTracker:
                 "velocity_estimate": self._obs.describe()}
 
 
-def _ripple_rms(run: Run) -> float:
-    """RMS of the voltage demand about its 20 ms moving average (estimator noise)."""
-    v = np.asarray(run["voltage_demand"], dtype=float)
-    n = max(1, int(round(0.02 / run.meta["sample_time_s"])))
-    if v.size <= n or not np.all(np.isfinite(v)):
-        return float("nan")
-    smooth = np.convolve(v, np.ones(n) / n, mode="same")
-    return float(np.sqrt(np.mean((v - smooth)[n:-n] ** 2)))
+
+#: The state estimates the lab runs (the first is the default; the others run beside it).
+ESTIMATORS = ("kalman", "high-gain-observer", "filtered-derivative")
 
 
-
-def feedback(gain, setup: TrackingSetup, *, sample_time_s: float, cutoff_rad_s,
-             partial: bool = False, observers: bool = True) -> StateFeedback:
-    """The lab's runtime controller for ``gain`` tracking ``setup``'s setpoint."""
+def feedback(gain, setup: TrackingSetup, *, sample_time_s: float,
+             cutoff_rad_s=DEFAULT_OBSERVER_CUTOFFS_RAD_S, partial: bool = False,
+             observers: bool = True, estimator: str | None = None,
+             model: LinearModel | None = None):
+    """:func:`controller` tracking ``setup``'s setpoint: the workbook's high-gain observers
+    (``observers=False``: filtered derivatives), or the named ``estimator``."""
+    if estimator is None:
+        estimator = "high-gain-observer" if observers else "filtered-derivative"
     return controller(gain, setup.setpoint_samples(sample_time_s), sample_time_s=sample_time_s,
-                      cutoff_rad_s=cutoff_rad_s, partial=partial, observers=observers)
+                      cutoff_rad_s=cutoff_rad_s, partial=partial, estimator=estimator,
+                      model=model)
 
 
-def controller(gain, setpoint, *, sample_time_s: float, cutoff_rad_s, partial: bool = False,
-               observers: bool = True) -> StateFeedback:
-    """The lab's runtime controller: velocities from high-gain observers (or, with
-    ``observers=False``, first-order filtered derivatives at the same bandwidths)."""
+def controller(gain, setpoint, *, sample_time_s: float,
+               cutoff_rad_s=DEFAULT_OBSERVER_CUTOFFS_RAD_S, partial: bool = False,
+               estimator: str = "high-gain-observer", model: LinearModel | None = None,
+               max_voltage_V: float = 10.0):
+    """The lab's runtime controller: the state from the Kalman filter of ``model``
+    (default the nominal model), or velocities from the workbook's high-gain observers,
+    or first-order filtered derivatives at the same bandwidths."""
+    if estimator == "kalman":
+        from flexlab.labs.rotary_designs import JOINT_KALMAN, kalman_feedback
+
+        model = model if model is not None else linear_model(nominal_parameters())
+        return kalman_feedback(gain, setpoint, settings=JOINT_KALMAN, model=model,
+                               sample_time_s=sample_time_s, positions=POSITIONS,
+                               partial=partial, max_voltage_V=max_voltage_V)
     estimators = ([HighGainObserver(sample_time_s=sample_time_s, cutoff_rad_s=float(c))
-                   for c in cutoff_rad_s] if observers else None)
+                   for c in cutoff_rad_s] if estimator == "high-gain-observer" else None)
     return StateFeedback(gain, positions=POSITIONS, setpoint=setpoint,
                          sample_time_s=sample_time_s, derivative_cutoff_rad_s=cutoff_rad_s,
                          partial=partial, velocity_estimators=estimators)
@@ -240,13 +283,15 @@ def controller(gain, setpoint, *, sample_time_s: float, cutoff_rad_s, partial: b
 
 def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
                        partial: bool = False, integral_gain: float = 0.0,
-                       config: RotaryFlexibleJointConfig | None = None) -> StateFeedback:
-    """The lab's controller for ``gain``: high-gain observers at the configured cut-offs."""
+                       config: RotaryFlexibleJointConfig | None = None,
+                       model: LinearModel | None = None):
+    """The lab's controller for ``gain`` with the configuration's estimator."""
     if integral_gain:
         raise DesignError("the rotary flexible joint's controller has no integral action")
-    cut = (config or RotaryFlexibleJointConfig()).observer_cutoff_rad_s
-    return controller(gain, setpoint, sample_time_s=sample_time_s, cutoff_rad_s=cut,
-                      partial=partial)
+    config = config or RotaryFlexibleJointConfig()
+    return controller(gain, setpoint, sample_time_s=sample_time_s,
+                      cutoff_rad_s=config.observer_cutoff_rad_s, partial=partial,
+                      estimator=config.estimator, model=model, max_voltage_V=max_voltage_V)
 
 
 def default_design(params: ParameterSet) -> LabDesign:
@@ -257,39 +302,49 @@ def default_design(params: ParameterSet) -> LabDesign:
     cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
 
     def factory(setpoint, dt, vmax, integral):
-        return runtime_controller(placed.gain, setpoint, sample_time_s=dt, config=config)
+        return runtime_controller(placed.gain, setpoint, sample_time_s=dt, max_voltage_V=vmax,
+                                  config=config, model=model)
 
     return LabDesign(LAB.id, params, model, placed, factory,
                      rule=f"poles placed: zeta {config.zeta:g}, wn {config.wn:g} rad/s, extra "
-                          f"{', '.join(f'{p:g}' for p in config.extra_poles)} "
-                          "(workbook 001 sec. 3.1)",
+                          f"{', '.join(f'{p:g}' for p in config.extra_poles)} (the "
+                          "workbook's -30, -40 with a slower dominant pair than its zeta "
+                          "0.6, wn 20 rad/s, sec. 3.1)",
                      reference_states=("theta",), control_law=CONTROL_LAW,
-                     controller={"positions": POSITIONS, "velocity": "high-gain observer",
+                     controller={"positions": POSITIONS, "velocity": config.estimator,
                                  "cutoff_rad_s": cut, "zero_at_start": ()})
+
+
+_ESTIMATE_TEXT = {
+    "kalman": "steady-state Kalman filter of the identified model (both encoders and the "
+              "applied voltage)",
+    "high-gain-observer": "high-gain observer wc^2 s/(s^2 + 2 zeta wc s + wc^2), zeta = 0.707",
+    "filtered-derivative": "first-order filtered derivative wc s/(s + wc)"}
 
 
 @dataclass(frozen=True, eq=False)
 class VelocityComparison:
-    """Full-state feedback on the rig with the observers and with filtered derivatives."""
+    """Full-state feedback on the rig with each state estimate, the same gain."""
 
-    observer: TrackingStage
-    filtered_derivative: TrackingStage
+    estimator: str
+    stages: Mapping[str, TrackingStage]  # estimator -> its full-state stage
     cutoff_rad_s: tuple[float, ...]
+    kalman: Mapping[str, Any]
 
     def to_dict(self) -> dict[str, Any]:
-        """Both runs' headline metrics and their voltage ripple."""
-        return {
-            "cutoff_rad_s": list(self.cutoff_rad_s),
-            "observer": {**self.observer.brief(),
-                         "voltage_ripple_rms_V": _ripple_rms(self.observer.run),
-                         "estimator": "high-gain observer wc^2 s/(s^2 + 2 zeta wc s + wc^2), "
-                                      "zeta = 0.707"},
-            "filtered_derivative": {**self.filtered_derivative.brief(),
-                                    "voltage_ripple_rms_V":
-                                        _ripple_rms(self.filtered_derivative.run),
-                                    "estimator": "first-order filtered derivative wc s/(s + wc)"},
-            "ripple_rule": "RMS of the voltage demand about its 20 ms moving average",
-        }
+        """Each run's headline metrics and its voltage ripple."""
+        out: dict[str, Any] = {"estimator": self.estimator,
+                               "workbook_estimator": "high-gain-observer",
+                               "deviation": self.estimator != "high-gain-observer",
+                               "cutoff_rad_s": list(self.cutoff_rad_s)}
+        for name, stage in self.stages.items():
+            key = {"high-gain-observer": "observer"}.get(name, name.replace("-", "_"))
+            out[key] = {**stage.brief(), "stage": stage.name,
+                        "voltage_ripple_rms_V": voltage_ripple_rms(stage.run),
+                        "estimator": _ESTIMATE_TEXT[name]}
+        out["kalman"] = {**out.get("kalman", {}), "design": dict(self.kalman)}
+        out["ripple_rule"] = "RMS of the voltage demand about its 20 ms moving average"
+        return out
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
@@ -381,34 +436,59 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
         "zeta": config.zeta, "wn_rad_s": config.wn, "extra_poles": list(config.extra_poles),
         "poles_given": config.poles is not None}})
     setup = config.tracking_setup()
+    setpoint = setup.setpoint_samples(dt)
     cut = config.observer_cutoff_rad_s
-    stages: dict[str, TrackingStage] = {"simulation": run_tracking(
-        "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
-        feedback(placed.gain, setup, sample_time_s=dt, cutoff_rad_s=cut), setup)}
 
-    # 5. rig: full- and partial-state feedback with the observers
+    def make(gain, partial: bool = False, estimator: str = config.estimator):
+        return controller(gain, setpoint, sample_time_s=dt, cutoff_rad_s=cut, partial=partial,
+                          estimator=estimator, model=model, max_voltage_V=rig.max_voltage_V)
+
+    def model_rig() -> LinearModelRig:
+        return LinearModelRig(model, lab=LAB.id, sample_time_s=dt)
+
+    stages: dict[str, TrackingStage] = {
+        "simulation": run_tracking("simulation", model_rig(), make(placed.gain), setup)}
+
+    # 5. rig: full- and partial-state feedback
     for name, partial in (("full_state", False), ("partial_state", True)):
         say(f"{name.replace('_', '-')} feedback on the rig")
-        stages[name] = run_tracking(name, rig, feedback(placed.gain, setup, sample_time_s=dt,
-                                                        cutoff_rad_s=cut, partial=partial), setup)
-    # 6. comparison: first-order filtered derivatives instead of the observers
-    say("full-state feedback with filtered derivatives (comparison)")
-    derivative = run_tracking("full_state_filtered_derivative", rig,
-                              feedback(placed.gain, setup, sample_time_s=dt, cutoff_rad_s=cut,
-                                       observers=False), setup)
+        stages[name] = run_tracking(name, rig, make(placed.gain, partial), setup)
     runs.update({name: stage.run for name, stage in stages.items()})
-    runs["full_state_filtered_derivative"] = derivative.run
+    # 6. comparison: the other state estimates with the same gain
+    compared = {config.estimator: stages["full_state"]}
+    for other in ESTIMATORS:
+        if other != config.estimator:
+            say(f"full-state feedback with the {other.replace('-', ' ')} (comparison)")
+            key = f"full_state_{other.replace('-', '_')}"
+            compared[other] = run_tracking(key, rig, make(placed.gain, estimator=other), setup)
+            runs[key] = compared[other].run
+    # 7. the workbook's own poles (sec. 3.1), designed, simulated and run as its design
+    say("the workbook's poles (zeta 0.6, wn 20, -30, -40): simulation and rig")
+    from flexlab.labs import rotary_designs as rd
+
+    workbook = place(model, poles=desired_poles(zeta=rd.WORKBOOK_JOINT_ZETA,
+                                                wn=rd.WORKBOOK_JOINT_WN,
+                                                extra=rd.WORKBOOK_JOINT_EXTRA_POLES))
+    wb_stages = {"simulation": run_tracking("workbook_design_simulation", model_rig(),
+                                            make(workbook.gain), setup),
+                 "full_state": run_tracking("workbook_design_full_state", rig,
+                                            make(workbook.gain), setup)}
+    for name, stage in wb_stages.items():
+        runs[f"workbook_design_{name}"] = stage.run
     parts = {"identification": ident, "model": ModelPart(model, params),
              "validation": validation, "design": design}
+    kalman = rd.JOINT_KALMAN.design(model, sample_time_s=dt)
     return LabResult(lab=LAB, config=config, rig=rig.provenance(),
                      nominal=nominal_parameters(), parameters=params, model=model, parts=parts,
                      stages=stages, runs=runs,
                      extras={"velocity_estimation": VelocityComparison(
-                         stages["full_state"], derivative, tuple(cut))})
-
-
-#: The velocity estimators the joint's controller offers (the lab's, then the comparison's).
-ESTIMATORS = ("high-gain observer", "filtered derivative")
+                         config.estimator, compared, tuple(cut),
+                         {**rd.JOINT_KALMAN.to_dict(), **kalman.to_dict()}),
+                         "workbook_design": {
+                             **workbook.to_dict(),
+                             "poles_source": "workbook 001 sec. 3.1: zeta 0.6, wn 20 rad/s, "
+                                             "-30, -40",
+                             **{name: st.to_dict() for name, st in wb_stages.items()}}})
 
 
 def plant_family(params: Mapping[str, float]) -> tuple[tuple[str, dict[str, float]], ...]:
@@ -424,8 +504,9 @@ def plant_family(params: Mapping[str, float]) -> tuple[tuple[str, dict[str, floa
 
 
 def design_space():
-    """Pole placement as knobs: zeta, wn and the two extra poles of workbook 001 sec. 3.1,
-    and the velocity estimator (the lab's high-gain observers or filtered derivatives)."""
+    """Pole placement as knobs: zeta, wn and the two extra poles, starting at workbook 001
+    sec. 3.1's, and the state estimate (the workbook's high-gain observers, filtered
+    derivatives, or the Kalman filter of the model)."""
     from flexlab.labs.design_space import Choice, DesignSpace, Knob, state_feedback_design
 
     def design(params, values, *, gain=None):
@@ -441,36 +522,49 @@ def design_space():
             made = state_feedback_design(model, gain)
             rule = made.rule
         cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
-        observers = values["estimator"] == ESTIMATORS[0]
+        estimator = values["estimator"]
         k = made.gain
 
         def factory(setpoint, dt, vmax, integral):
             return controller(k, setpoint, sample_time_s=dt, cutoff_rad_s=cut,
-                              observers=observers)
+                              estimator=estimator, model=model, max_voltage_V=vmax)
 
         return LabDesign(LAB.id, params, model, made, factory, rule=rule,
                          reference_states=("theta",), control_law=CONTROL_LAW,
                          controller={"positions": POSITIONS, "velocity": values["estimator"],
                                      "cutoff_rad_s": cut, "zero_at_start": ()})
 
+    from flexlab.labs import rotary_designs as rd
+
     start = RotaryFlexibleJointConfig()
-    knobs = (Knob("zeta", "ζ (dominant pair)", start.zeta, 0.05, 0.99, group="poles",
-                  help="damping ratio of the dominant pair"),
-             Knob("wn", "ωn (dominant pair)", start.wn, 2.0, 80.0, unit="rad/s", group="poles",
-                  help="natural frequency of the dominant pair"),
-             Knob("p3", "third pole", start.extra_poles[0], -200.0, -1.0, unit="rad/s",
+    p3, p4 = rd.WORKBOOK_JOINT_EXTRA_POLES
+    knobs = (Knob("zeta", "ζ (dominant pair)", rd.WORKBOOK_JOINT_ZETA, 0.05, 0.99,
+                  group="poles", help="damping ratio of the dominant pair"),
+             Knob("wn", "ωn (dominant pair)", rd.WORKBOOK_JOINT_WN, 2.0, 80.0, unit="rad/s",
+                  group="poles", help="natural frequency of the dominant pair"),
+             Knob("p3", "third pole", p3, -200.0, -1.0, unit="rad/s",
                   group="poles", help="a real pole left of the dominant pair"),
-             Knob("p4", "fourth pole", start.extra_poles[1], -200.0, -1.0, unit="rad/s",
+             Knob("p4", "fourth pole", p4, -200.0, -1.0, unit="rad/s",
                   group="poles", help="a real pole left of the dominant pair"))
     return DesignSpace(
         "pole placement", knobs, design,
-        choices=(Choice("estimator", "velocity estimate", ESTIMATORS, ESTIMATORS[0],
-                        help="how the controller estimates theta_dot and alpha_dot"),),
-        presets={"workbook (001 sec. 3.1)": {"zeta": start.zeta, "wn": start.wn,
-                                             "p3": start.extra_poles[0],
-                                             "p4": start.extra_poles[1]}},
+        choices=(Choice("estimator", "state estimate", ESTIMATORS, "high-gain-observer",
+                        help="how the controller estimates the state (the workbook's is the "
+                             "high-gain observer)"),),
+        presets={"workbook (001 sec. 3.1)": {"zeta": 0.6, "wn": 20.0, "p3": -30.0, "p4": -40.0},
+                 "flexlab's default": {"zeta": start.zeta, "wn": start.wn,
+                                       "p3": start.extra_poles[0], "p4": start.extra_poles[1]}},
         plant_family=plant_family,
-        notes=("workbook 001 sec. 3.1: zeta 0.6, wn 20 rad/s, extra poles -30 and -40",))
+        notes=("workbook 001 sec. 3.1: zeta 0.6, wn 20 rad/s, extra poles -30 and -40",
+               "flexlab's default: zeta 0.75, wn 14 rad/s (the workbook's poles ask about "
+               "12.5 V at its 2000 deg/s edges)"))
+
+
+def workbook_settings(config):
+    """The run's settings beside workbook 001's (:mod:`flexlab.labs.settings`)."""
+    from flexlab.labs.settings import joint_settings
+
+    return joint_settings(config)
 
 
 def _build_report(result: LabResult, **options):
@@ -488,4 +582,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           build_report=_build_report, default_design=default_design,
           reference_states=("theta",), runtime_controller=runtime_controller,
           draw_twin_parameters=draw_twin_parameters, frequency_analysis=True,
-          design_space=design_space)
+          design_space=design_space,
+          workbook_settings=workbook_settings)

@@ -30,6 +30,7 @@ from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rotary_designs import check_estimation
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
 from flexlab.params.catalog import FLEXGAGE_BEAM, rotary_flexible_link_nominal
@@ -40,8 +41,14 @@ from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits, run_experiment
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.signals import SquareWave
-from flexlab.tracking import TrackingSetup, TrackingStage, angle, run_tracking
+from flexlab.signals import workbook_square_wave
+from flexlab.tracking import (
+    TrackingSetup,
+    TrackingStage,
+    angle,
+    run_tracking,
+    voltage_ripple_rms,
+)
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 000, sec. 3.1.
@@ -98,12 +105,31 @@ class RotaryFlexibleLinkConfig(base.LabConfig):
         the identified model (:func:`flexlab.design.tune.tune`, robust criterion,
         :data:`TUNING_MARGIN` inside each limit), as a student tunes in simulation
         before going to the rig.
-    amplitude_deg, frequency_Hz, rate_limit_deg_s : float
-        The square-wave setpoint.
+    amplitude_deg, frequency_Hz : float
+        The square-wave setpoint (workbook 000 sec. 3.4.1: +-30 deg, 0.33 Hz).
+    slew_per_s : float or None
+        The rate limiter's slew on the unit wave, before the amplitude gain (seed 003
+        part C: 100 and -100 per second, i.e. 3000 deg/s at 30 deg); ``None`` for a plain
+        square wave.
+    rate_limit_deg_s : float or None
+        A rate limit stated on the output instead (deg/s; flexlab 0.1.0 used 286.5);
+        given, it replaces ``slew_per_s``.
     tracking_duration_s : float
-        Length of each closed-loop run (two periods: three complete +-30 deg steps).
+        Length of each closed-loop run (seed 003 part C: 10 s).
     settling_band : float
         Settling band as a fraction (0.02 = 2 %).
+    band_rule : {"level", "step"}
+        What the band is a fraction of: the commanded level (the workbooks', 2 % of 30 deg
+        = +-0.6 deg) or the step size (flexlab 0.1.0's, +-1.2 deg).
+    estimator : {"kalman", "filtered-derivative"}
+        The state estimate of every closed-loop stage: the steady-state Kalman filter of
+        the identified model (:data:`flexlab.labs.rotary_designs.LINK_KALMAN`; a named
+        deviation) or the workbook's filtered derivatives (``derivative_cutoff_rad_s``).
+        The other one is run beside it with the same gain.
+    rig_tuning : bool
+        With no ``q``/``r`` given: ``q3`` tuned in simulation, that design run on the
+        rig, then ``q3`` tuned on the rig (:mod:`flexlab.labs.link_design`); ``False``
+        tunes every weight on the identified model instead (flexlab 0.1.0's tuner).
     derivative_cutoff_rad_s : tuple of float
         Bandwidths of the velocity filters of theta and alpha (rad/s).  The alpha
         filter is kept low (5 Hz): the strain gauge sees the second bending mode
@@ -118,9 +144,13 @@ class RotaryFlexibleLinkConfig(base.LabConfig):
     r: float | None = None
     amplitude_deg: float = 30.0
     frequency_Hz: float = 0.33
-    rate_limit_deg_s: float = 286.5
-    tracking_duration_s: float = 6.06
+    slew_per_s: float | None = 100.0
+    rate_limit_deg_s: float | None = None
+    tracking_duration_s: float = 10.0
     settling_band: float = 0.02
+    band_rule: str = "level"
+    estimator: str = "kalman"
+    rig_tuning: bool = True
     derivative_cutoff_rad_s: tuple[float, float] = DEFAULT_DERIVATIVE_CUTOFFS_RAD_S
     free_oscillation_s: float = 5.0
     validation_step_V: float = 1.0
@@ -128,38 +158,60 @@ class RotaryFlexibleLinkConfig(base.LabConfig):
 
     def tracking_setup(self) -> TrackingSetup:
         """The square-wave tracking experiment with the lab's specs and limits."""
-        wave = SquareWave(amplitude=self.amplitude_deg * RAD_PER_DEG,
-                          frequency_Hz=self.frequency_Hz,
-                          rate_limit_per_s=self.rate_limit_deg_s * RAD_PER_DEG)
+        rate = None if self.rate_limit_deg_s is None else self.rate_limit_deg_s * RAD_PER_DEG
+        wave = workbook_square_wave(self.amplitude_deg * RAD_PER_DEG,
+                                    frequency_Hz=self.frequency_Hz, slew_per_s=self.slew_per_s,
+                                    rate_limit_per_s=rate)
         return TrackingSetup(setpoint=wave, duration_s=self.tracking_duration_s,
                              settling_band=self.settling_band, specs=SPECS,
                              limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}),
                              position=angle("theta", "servo angle θ"),
-                             deflection=angle("alpha", "link deflection α"))
+                             deflection=angle("alpha", "link deflection α"),
+                             band_rule=self.band_rule)
 
 
 #: The name the lab's configuration had in flexlab 0.1.0.
 LabConfig = RotaryFlexibleLinkConfig
 
 
+#: The state estimates the lab can run (the first is the default).
+ESTIMATORS = ("kalman", "filtered-derivative")
+
+
 def check_config(config: RotaryFlexibleLinkConfig) -> None:
-    """Refuse bad weights before any experiment runs (raises DesignError)."""
+    """Refuse bad options before any experiment runs (raises DesignError)."""
+    check_estimation(config.estimator, ESTIMATORS, config.band_rule)
     if config.q is not None or config.r is not None:
         diagonal_weights(config.q if config.q is not None else DEFAULT_Q,
                          config.r if config.r is not None else DEFAULT_R, 4)
 
 
-def feedback(gain, setup: TrackingSetup, *, sample_time_s: float, derivative_cutoff_rad_s,
-             partial: bool = False) -> StateFeedback:
-    """The lab's runtime controller for ``gain`` tracking ``setup``'s setpoint."""
+def feedback(gain, setup: TrackingSetup, *, sample_time_s: float,
+             derivative_cutoff_rad_s=DEFAULT_DERIVATIVE_CUTOFFS_RAD_S, partial: bool = False,
+             estimator: str = "filtered-derivative", model: LinearModel | None = None):
+    """:func:`controller` tracking ``setup``'s setpoint (the workbook's filtered derivatives
+    unless ``estimator`` says otherwise)."""
     return controller(gain, setup.setpoint_samples(sample_time_s), sample_time_s=sample_time_s,
-                      derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial)
+                      derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial,
+                      estimator=estimator, model=model)
 
 
-def controller(gain, setpoint, *, sample_time_s: float, derivative_cutoff_rad_s,
-               partial: bool = False) -> StateFeedback:
-    """The lab's runtime controller for ``gain`` tracking ``setpoint`` (one value a sample):
-    filtered derivatives, the gauge zeroed on its first reading."""
+def controller(gain, setpoint, *, sample_time_s: float,
+               derivative_cutoff_rad_s=DEFAULT_DERIVATIVE_CUTOFFS_RAD_S, partial: bool = False,
+               estimator: str = "filtered-derivative", model: LinearModel | None = None,
+               max_voltage_V: float = 10.0):
+    """The lab's runtime controller for ``gain`` tracking ``setpoint`` (one value a sample),
+    the gauge zeroed on its first reading: with the workbook's filtered derivatives, or
+    (``estimator="kalman"``) on the Kalman estimate of ``model`` (default: the nominal
+    model)."""
+    if estimator == "kalman":
+        from flexlab.labs.rotary_designs import LINK_KALMAN, kalman_feedback
+
+        model = model if model is not None else linear_model(nominal_parameters())
+        return kalman_feedback(gain, setpoint, settings=LINK_KALMAN, model=model,
+                               sample_time_s=sample_time_s, positions=POSITIONS,
+                               partial=partial, zero_at_start=ZERO_AT_START,
+                               max_voltage_V=max_voltage_V)
     return StateFeedback(gain, positions=POSITIONS, setpoint=setpoint,
                          sample_time_s=sample_time_s,
                          derivative_cutoff_rad_s=derivative_cutoff_rad_s, partial=partial,
@@ -247,13 +299,16 @@ def draw_twin_parameters(seed: int):
 
 def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
                        partial: bool = False, integral_gain: float = 0.0,
-                       config: RotaryFlexibleLinkConfig | None = None) -> StateFeedback:
-    """The lab's controller for ``gain`` with the configuration's velocity filters."""
+                       config: RotaryFlexibleLinkConfig | None = None,
+                       model: LinearModel | None = None):
+    """The lab's controller for ``gain`` with the configuration's estimator (the Kalman
+    filter of ``model``, default the nominal model, or the filtered derivatives)."""
     if integral_gain:
         raise DesignError("the rotary flexible link's controller has no integral action")
-    cut = (config or RotaryFlexibleLinkConfig()).derivative_cutoff_rad_s
+    config = config or RotaryFlexibleLinkConfig()
     return controller(gain, setpoint, sample_time_s=sample_time_s,
-                      derivative_cutoff_rad_s=cut, partial=partial)
+                      derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, partial=partial,
+                      estimator=config.estimator, model=model, max_voltage_V=max_voltage_V)
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
@@ -306,25 +361,36 @@ def _design(model: LinearModel, params: ParameterSet, config: RotaryFlexibleLink
 
 
 def default_design(params: ParameterSet) -> LabDesign:
-    """The design of :func:`run_lab` on a model with ``params`` (no experiment).
-
-    Weights tuned to the specifications on the model with the lab's margin and fallbacks,
-    robust to +-10 % in ``Ks`` (the lab uses 2 % around an identified ``Ks``).
+    """The design :func:`run_lab` makes on a model with ``params`` before any rig
+    experiment: ``q3`` tuned in simulation (:func:`flexlab.labs.link_design.tune_in_simulation`)
+    with the lab's estimator.  On a rig, ``flexlab run`` then tunes ``q3`` again there.
     """
+    from flexlab.labs.link_design import tune_in_simulation
+
     config = RotaryFlexibleLinkConfig()
     model = linear_model(params)
-    part = _design(model, params, config, 1e-3, user_ks=True)
-    cut = tuple(float(c) for c in config.derivative_cutoff_rad_s)
-    gain = part.design.gain
+    dt = 1e-3
+    setup = config.tracking_setup()
+    setpoint = setup.setpoint_samples(dt)
+
+    def make(gain, partial=False):
+        return controller(gain, setpoint, sample_time_s=dt, estimator=config.estimator,
+                          model=model, partial=partial)
+
+    design, tuning = tune_in_simulation(
+        model, setup, make_controller=make,
+        simulation_rig=lambda: LinearModelRig(model, lab=LAB.id, sample_time_s=dt))
+    gain = design.gain
 
     def factory(setpoint, dt, vmax, integral):
-        return runtime_controller(gain, setpoint, sample_time_s=dt, config=config)
+        return runtime_controller(gain, setpoint, sample_time_s=dt, max_voltage_V=vmax,
+                                  config=config, model=model)
 
-    return LabDesign(LAB.id, params, model, part.design, factory,
-                     rule=part.details["weights"]["rule"], reference_states=("theta",),
-                     control_law=CONTROL_LAW,
-                     controller={"positions": POSITIONS, "velocity": "filtered derivative",
-                                 "cutoff_rad_s": cut, "zero_at_start": ZERO_AT_START})
+    return LabDesign(LAB.id, params, model, design, factory,
+                     rule="q3 tuned in simulation: " + tuning.rule,
+                     reference_states=("theta",), control_law=CONTROL_LAW,
+                     controller={"positions": POSITIONS, "velocity": "Kalman filter of the model",
+                                 "zero_at_start": ZERO_AT_START})
 
 
 def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
@@ -380,26 +446,69 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     # 4. design and simulation
     say("LQR design and closed-loop simulation")
     setup = config.tracking_setup()
-    design = _design(model, params, config, dt, user_ks)
+    setpoint = setup.setpoint_samples(dt)
     cut = config.derivative_cutoff_rad_s
-    stages: dict[str, TrackingStage] = {"simulation": run_tracking(
-        "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
-        feedback(design.gain, setup, sample_time_s=dt, derivative_cutoff_rad_s=cut), setup)}
+
+    def make(gain, partial: bool = False, estimator: str = config.estimator):
+        return controller(gain, setpoint, sample_time_s=dt, derivative_cutoff_rad_s=cut,
+                          partial=partial, estimator=estimator, model=model,
+                          max_voltage_V=rig.max_voltage_V)
+
+    def model_rig() -> LinearModelRig:
+        return LinearModelRig(model, lab=LAB.id, sample_time_s=dt)
+
+    extras: dict[str, Any] = {}
+    if config.q is None and config.r is None and config.rig_tuning:
+        from flexlab.labs.link_design import tune_in_simulation_then_on_rig
+
+        flow = tune_in_simulation_then_on_rig(model, rig, setup, make_controller=make,
+                                              simulation_rig=model_rig, say=say)
+        design = DesignPart(flow.design, CONTROL_LAW, {
+            "weights": {"rule": flow.rule, "chosen_q": list(np.diag(flow.design.Q)),
+                        "chosen_r": float(flow.design.R[0, 0])},
+            "rig_tuning": flow.rig_tuning.to_dict()})
+        runs.update(flow.runs())
+        extras["simulation_design"] = flow.simulation_part()
+        simulated_gain = flow.simulation_design.gain
+    else:
+        design = _design(model, params, config, dt, user_ks)
+        simulated_gain = design.gain
+    stages: dict[str, TrackingStage] = {
+        "simulation": run_tracking("simulation", model_rig(), make(simulated_gain), setup)}
     # 5. on the rig: full- and partial-state feedback
     for name, partial in (("full_state", False), ("partial_state", True)):
         say(f"{name.replace('_', '-')} feedback on the rig")
-        stages[name] = run_tracking(name, rig, feedback(design.gain, setup, sample_time_s=dt,
-                                                        derivative_cutoff_rad_s=cut,
-                                                        partial=partial), setup)
+        stages[name] = run_tracking(name, rig, make(design.gain, partial), setup)
     runs.update({name: stage.run for name, stage in stages.items()})
+    # the other state estimate with the same gain, side by side
+    other = next(e for e in ESTIMATORS if e != config.estimator)
+    key = f"full_state_{other.replace('-', '_')}"
+    say(f"full-state feedback with the {other.replace('-', ' ')} (comparison)")
+    compared = run_tracking(key, rig, make(design.gain, estimator=other), setup)
+    runs[key] = compared.run
+    extras["estimation"] = _estimation_part(config, model, dt, stages["full_state"], key,
+                                            compared)
+    say("seed 003's specification set: a 30 deg step in simulation")
+    from flexlab.labs.rotary_designs import check_spec_set_003
+
+    spec_003 = check_spec_set_003(model, design.gain, make_controller=lambda g, sp: controller(
+        g, sp, sample_time_s=dt, derivative_cutoff_rad_s=cut, estimator=config.estimator,
+        model=model, max_voltage_V=rig.max_voltage_V), sample_time_s=dt)
+    runs["spec_set_003"] = spec_003.pop("run")
+    extras["spec_set_003"] = spec_003
     provenance = rig.provenance()  # before the vibration analysis adds more experiments
 
     # 6. vibration analysis of lab 003: repeated free oscillations, beam modes, chirp,
     # mode shapes, margins, simulation from the measured initial state
     from flexlab.labs.link_vibration import run_vibration
 
+    def replay(gain, sp, partial):  # the stage's controller on the model, from x0
+        return controller(gain, sp, sample_time_s=dt, derivative_cutoff_rad_s=cut,
+                          partial=partial, estimator=config.estimator, model=model,
+                          max_voltage_V=rig.max_voltage_V)
+
     vibration = run_vibration(rig=rig, model=model, design=design.design, stages=stages,
-                              inertia=base.Jl, derivative_cutoff_rad_s=cut, lab=LAB.id,
+                              inertia=base.Jl, make_controller=replay, lab=LAB.id,
                               free_oscillation_s=config.free_oscillation_s,
                               limit_rad=LINK_LIMIT_RAD, say=say)
     runs.update(vibration.runs)
@@ -407,7 +516,25 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
              "model": ModelPart(model, params), "validation": validation, "design": design}
     return LabResult(lab=LAB, config=config, rig=provenance, nominal=nominal_parameters(),
                      parameters=params, model=model, parts=parts, stages=stages, runs=runs,
-                     extras=vibration.parts())
+                     extras={**extras, **vibration.parts()})
+
+
+def _estimation_part(config: RotaryFlexibleLinkConfig, model: LinearModel, dt: float,
+                     full: TrackingStage, key: str, compared: TrackingStage) -> dict[str, Any]:
+    """``results.json['estimation']``: the estimator used, the Kalman filter's design and
+    the comparison run with the other estimate."""
+    from flexlab.labs.rotary_designs import LINK_KALMAN
+
+    kalman = LINK_KALMAN.design(model, sample_time_s=dt)
+    return {"estimator": config.estimator,
+            "workbook_estimator": "filtered-derivative",
+            "deviation": config.estimator != "filtered-derivative",
+            "kalman": {**LINK_KALMAN.to_dict(), **kalman.to_dict()},
+            "filtered_derivative_cutoff_rad_s": list(config.derivative_cutoff_rad_s),
+            "voltage_ripple_rms_V": {"full_state": voltage_ripple_rms(full.run),
+                                     key: voltage_ripple_rms(compared.run)},
+            "ripple_rule": "RMS of the voltage demand about its 20 ms moving average",
+            key: compared.to_dict()}
 
 
 #: Bryson's maxima of lab 003 Part B (inside its suggested ranges: 0.05-0.1 rad, ~0.1 rad,
@@ -469,6 +596,13 @@ def design_space():
                "Bryson's maxima: lab 003 Part B's suggested ranges"))
 
 
+def workbook_settings(config: RotaryFlexibleLinkConfig):
+    """The run's settings beside workbooks 000 and 003's (:mod:`flexlab.labs.settings`)."""
+    from flexlab.labs.settings import link_settings
+
+    return link_settings(config)
+
+
 def _build_report(result: LabResult, **options):
     """The lab's report (see :func:`flexlab.report.lab_report.build_report`)."""
     from flexlab.report.rotary_flexible_link import build
@@ -484,4 +618,5 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_meth
           default_design=default_design, reference_states=("theta",),
           runtime_controller=runtime_controller, draw_twin_parameters=draw_twin_parameters,
           tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
-          frequency_analysis=True, design_space=design_space)
+          frequency_analysis=True, design_space=design_space,
+          workbook_settings=workbook_settings)

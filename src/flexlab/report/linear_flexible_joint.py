@@ -14,6 +14,7 @@ from flexlab.report.sections import (
     method_notes,
     parameters_table,
     rig_note,
+    settings_table,
     spec_check_table,
     summary_table,
     tracking_figures,
@@ -248,6 +249,7 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
     rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
     summary_table(ctx, STAGES, caption="Specifications met (lab sec. 5, +-20 mm square wave at "
                   "0.33 Hz)")
+    settings_table(ctx)
     parameters_table(ctx, heading="1. Parameters", notes=(
         "Mc and Mc2 are lumped masses (lab hint 2): Mc = M_cart + M_weight + eta_g Kg² Jm / "
         "r_mp² + M_connector + M_spring/2, Mc2 = M_cart2 + 2 M_weight2 + M_connector + "

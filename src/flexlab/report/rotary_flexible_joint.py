@@ -13,11 +13,13 @@ from matplotlib.figure import Figure
 
 from flexlab.plotting.figures import Trace, overlay_figure, stacked_figure, tracking_figure
 from flexlab.report.html import Report
+from flexlab.report.rotary_designs import estimates_table, workbook_design_section
 from flexlab.report.rotary_flexible_link import STAGE_TITLES
 from flexlab.report.sections import (
     ReportContext,
     parameters_table,
     rig_note,
+    settings_table,
     spec_check_table,
     summary_table,
     tracking_figures,
@@ -208,25 +210,22 @@ def _table2(ctx: ReportContext) -> None:
 
 
 def velocity_section(ctx: ReportContext) -> None:
-    """Sec. 7: the high-gain observer against the filtered derivative."""
+    """Sec. 7: the state estimates compared with one gain, and the workbook's poles."""
     ve = ctx.results.get("velocity_estimation")
     if not ve:
         return
-    ctx.report.heading("7. High-gain observer against the filtered derivative")
-    rows = [[label, _num(e["settling_time_s"]), _num(e["overshoot_percent"]),
-             _num(e["max_abs_deflection_deg"]), _num(e["max_abs_voltage_V"]),
-             _num(e["voltage_ripple_rms_V"])]
-            for label, e in (("high-gain observer (2nd order)", ve["observer"]),
-                             ("filtered derivative (1st order)", ve["filtered_derivative"]))]
-    ctx.report.table(["velocity estimate", "ts (s)", "PO (%)", "|α|max (deg)", "|Vm|max (V)",
-                      "Vm ripple RMS (V)"], rows,
-                     caption=f"Full-state feedback on the rig with both estimators at the same "
-                     f"bandwidth ({', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); "
-                     f"ripple: {ve['ripple_rule']}")
-    ctx.report.paragraph("Both estimators differentiate the encoder angles alike at low "
-                         "frequency, so the step metrics barely change; the observer's "
-                         "second-order roll-off passes less of the encoder's quantization steps "
-                         "to the motor voltage.", css_class="note")
+    ctx.report.heading("7. State estimates and the workbook's poles")
+    labels = {"kalman": "Kalman filter of the model", "observer": "high-gain observer",
+              "filtered_derivative": "filtered derivative"}
+    rows = [(labels[k] + (" (this run's)" if k.replace("observer", "high_gain_observer")
+                          == ve.get("estimator", "").replace("-", "_") else ""), ve[k])
+            for k in labels if isinstance(ve.get(k), dict) and "settling_time_s" in ve[k]]
+    estimates_table(ctx, "7.1 State estimates compared", rows, note=(
+        "The observers and filtered derivatives differentiate the encoder angles (bandwidths "
+        f"{', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); the Kalman filter "
+        "estimates the state from both angles and the applied voltage. Fewer quantization "
+        "steps reach the motor voltage with the model-based estimate."))
+    workbook_design_section(ctx, "7.2 The workbook's poles")
 
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
@@ -238,6 +237,7 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
     rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "
              "across the spring joint.")
     summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook 001 sec. 3.1)")
+    settings_table(ctx)
     parameters_table(ctx, heading="1. Parameters", notes=(
         "Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab question 8). "
         "Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary Flexible Joint "

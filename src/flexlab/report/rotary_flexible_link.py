@@ -9,11 +9,17 @@ import numpy as np
 from flexlab.plotting.figures import free_oscillation_figure, overlay_figure, tracking_figure
 from flexlab.report.html import Report
 from flexlab.report.link_vibration import add_sections
+from flexlab.report.rotary_designs import (
+    estimates_table,
+    link_tuning_section,
+    spec_set_003_section,
+)
 from flexlab.report.sections import (
     ReportContext,
     method_notes,
     parameters_table,
     rig_note,
+    settings_table,
     spec_check_table,
     summary_table,
     tracking_figures,
@@ -187,13 +193,14 @@ def tracking_section(ctx: ReportContext) -> None:
 
 
 def _table2(ctx: ReportContext) -> None:
-    r, d = ctx.results, ctx.results["design"]
-    q_text = ", ".join(f"{v:g}" for v in np.diag(d["Q"]))
-    k_text = ", ".join(f"{k:.4g}" for k in d["K"])
+    r = ctx.results
     rows = []
-    for title, stage in (("LQR simulation", "simulation"),
-                         ("LQR implementation (rig)", "full_state")):
+    for title, stage, d in (("LQR simulation", "simulation",
+                             r.get("simulation_design", r["design"])),
+                            ("LQR implementation (rig)", "full_state", r["design"])):
         s = r[stage]
+        q_text = ", ".join(f"{v:.4g}" for v in np.diag(d["Q"]))
+        k_text = ", ".join(f"{k:.4g}" for k in d["K"])
         rows += [[f"<b>{title}</b>", "", "", ""],
                  ["LQR weighting matrix", "Q", f"diag({q_text})", ""],
                  ["", "R", f"{d['R'][0][0]:g}", ""],
@@ -207,21 +214,32 @@ def _table2(ctx: ReportContext) -> None:
 
 def notes_text(results) -> str:
     """How the link lab's numbers are measured (the method notes)."""
-    cut = results["config"]["derivative_cutoff_rad_s"]
+    config = results["config"]
+    cut = config["derivative_cutoff_rad_s"]
     band = results["simulation"]["settling_band_percent"]
+    rule = results["simulation"].get("settling_band_rule", "step")
+    of = "the commanded level" if rule == "level" else "the step size"
+    kalman = config.get("estimator") == "kalman"
+    estimate = (
+        "The state is estimated on the rig and in simulation by the same steady-state Kalman "
+        "filter of the identified model, fed with both measured angles and the applied "
+        "voltage (a named deviation from the workbook's filtered derivatives, which are run "
+        "beside it with the same gain). " if kalman else
+        "Velocities are obtained on the rig and in simulation by the same filtered "
+        f"differentiation of the measured angles (cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ "
+        f"{cut[1]:.0f} rad/s); the α̇ filter is kept low because the strain gauge sees the "
+        "second bending mode strongly, and feeding it back at high bandwidth destabilizes "
+        "that mode. ")
     return (
         "Step metrics are measured for each step of the square wave against the commanded "
         "level, also for steps that start from -30 deg: settling time is the last exit from "
-        f"the {band:g} % band around the target, measured from the switching instant of the "
-        "square wave (before the rate limiter); overshoot is the excursion past the target as "
+        f"the band of {band:g} % of {of} around the target, measured from the switching "
+        "instant of the square wave (before the rate limiter); the settling time in the band "
+        "of the other rule is listed beside it. Overshoot is the excursion past the target as "
         "a percentage of the step size. The voltage is the controller's demand before the "
-        "+-10 V clip, so a design that would saturate fails. Velocities are obtained on the rig "
-        "and in simulation by the same filtered differentiation of the measured angles "
-        f"(cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ {cut[1]:.0f} rad/s). The α̇ filter is kept low "
-        "because the strain gauge sees the second bending mode strongly, and feeding it back at "
-        "high bandwidth destabilizes that mode. The link angle is zeroed on its first reading "
-        "of each run. The short voltage bursts on the rig are single encoder counts (0.088 deg) "
-        "differentiated by the θ̇ filter.")
+        "+-10 V clip, so a design that would saturate fails. " + estimate +
+        "The link angle is zeroed on its first reading of each run. Single encoder counts "
+        "(0.088 deg) show as short voltage bursts on the rig.")
 
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
@@ -230,6 +248,7 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
                                    hide_truth=hide_truth)
     rig_note(ctx, "All angles are shown in degrees; computations use radians.")
     summary_table(ctx, STAGE_TITLES, caption="Specifications met (workbook sec. 3.1)")
+    settings_table(ctx)
     parameters_table(ctx, heading="1. Parameters", notes=(SOURCES,))
     identification_section(ctx)
     model_section(ctx)
@@ -241,6 +260,19 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
         "degree, as a real gauge module has before its offset is trimmed).")
     design_section(ctx)
     tracking_section(ctx)
+    link_tuning_section(ctx, "6.1 Tuning in simulation and on the rig")
+    est = ctx.results.get("estimation", {})
+    ripple = est.get("voltage_ripple_rms_V", {})
+    rows = [(f"{est['estimator']} (this run's)" if key == "full_state"
+             else key[len("full_state_"):].replace("_", " "),
+             {**(ctx.results[key] if key == "full_state" else est[key]),
+              "voltage_ripple_rms_V": value}) for key, value in ripple.items()]
+    estimates_table(ctx, "6.2 State estimates compared", rows,
+                    note="The filtered derivative of α̇ at 5 Hz, which the strain gauge's "
+                    "second bending mode needs, lags the link mode; the Kalman filter of the "
+                    "identified model estimates both rates from both angles and the applied "
+                    "voltage, with the quantization and gauge noise in its design.")
+    spec_set_003_section(ctx, "6.3 Seed 003's specification set")
     method_notes(ctx, "Method notes", notes_text(ctx.results))
     add_sections(ctx, first_section=7)  # the vibration analysis of lab 003 (sections 7-11)
     return ctx.report

@@ -101,6 +101,24 @@ def summary_table(ctx: ReportContext, stages: Mapping[str, str], *, caption: str
                      caption=caption, raw_cells=True)
 
 
+def settings_table(ctx: ReportContext) -> None:
+    """The run's settings beside the workbook's, each deviation marked and explained."""
+    settings = ctx.results.get("settings")
+    if not settings:
+        return
+    rows = [[s["name"], s["value"], s["workbook"], s["source"],
+             ("deviation" + (f": {s['why']}" if s.get("why") else "")) if s["deviation"]
+             else "as the workbook"] for s in settings]
+    ctx.report.heading("Settings and deviations")
+    deviations = ctx.results.get("deviations", [])
+    ctx.report.paragraph(
+        "Every setting of this run beside the workbook's, with its source. "
+        + (f"This run deviates in {len(deviations)}: {', '.join(deviations)}."
+           if deviations else "This run uses the workbook's settings throughout."))
+    ctx.report.table(["setting", "this run", "workbook", "source", ""], rows,
+                     caption="The run's settings and the workbook's")
+
+
 def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] = ()) -> int:
     """The design model's parameters: nominal and used value, unit and source."""
     p = ctx.results["parameters"]

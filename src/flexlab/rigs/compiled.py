@@ -145,7 +145,7 @@ def _state(rig: Any) -> np.ndarray:
 
 
 _NO_METRICS = MetricArrays(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
-                           np.zeros(0), np.zeros(0), 0, -1)
+                           np.zeros(0), np.zeros(0), 0, -1, -1)
 
 
 def run_on_twin(rig: Any, form: LinearControllerForm, n_samples: int,
@@ -253,7 +253,8 @@ class TwinBatchResult:
 
 
 def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *,
-                   windows: MetricWindows, signal: str, deflection: str | None,
+                   windows: MetricWindows, signal: str,
+                   deflection: str | tuple[str, str] | None,
                    limits: Mapping[str, float] | None = None, experiment: str = "closed_loop",
                    prepare_options: Mapping[str, Any] | None = None,
                    pairs: tuple[Sequence[int], Sequence[int]] | None = None) -> TwinBatchResult:
@@ -262,7 +263,8 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
     Each rig is prepared for ``experiment`` here; its noise (the link's gauge) is the
     stream its next experiment would read, and is left unused.  The metrics are those
     of :func:`~flexlab.analysis.step_metrics.tracking_metrics` on ``signal`` over
-    ``windows``, with ``deflection``'s largest magnitude and the demand's.
+    ``windows``, with ``deflection``'s largest magnitude (a reading, or a pair ``(a, b)``
+    for the difference ``a - b``) and the demand's.
 
     Raises
     ------
@@ -284,8 +286,13 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
         v_idx, c_idx = (np.asarray(a, dtype=np.int64) for a in pairs)
     v_idx, c_idx = np.ascontiguousarray(v_idx, np.int64), np.ascontiguousarray(c_idx, np.int64)
     R, W = v_idx.size, windows.start.size
-    M = metric_arrays(windows, names.index(signal),
-                      names.index(deflection) if deflection is not None else -1)
+    if deflection is None:
+        d_idx, d_ref = -1, -1
+    elif isinstance(deflection, tuple):
+        d_idx, d_ref = names.index(deflection[0]), names.index(deflection[1])
+    else:
+        d_idx, d_ref = names.index(deflection), -1
+    M = metric_arrays(windows, names.index(signal), d_idx, d_ref)
     lim = dict(limits or {})
     limit = np.array([float(lim.get(nm, math.inf)) for nm in names]
                      + [float(rigs[0].max_voltage_V)])

@@ -496,5 +496,5 @@ def tracking_engine(models, setup, *, positions: Sequence[str], sample_time_s: f
                               deflection=setup.deflection.signal)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
                                        band=setup.settling_band,
-                                       band_rule=getattr(setup, "band_rule", "step"))
+                                       band_rule=setup.band_rule)
     return engine, setup.setpoint(t), windows
