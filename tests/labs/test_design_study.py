@@ -22,8 +22,9 @@ from flexlab.tracking import run_tracking
 LINK = load_lab("rotary-flexible-link")
 PARAMS = LINK.nominal_parameters()
 SETUP = LINK.config_type().tracking_setup()
-#: flexlab's reference weights: they meet every specification on the nominal model.
-REFERENCE = {"q1": 400.0, "q2": 700.0, "q3": 3.0, "q4": 0.5, "r": 1.0}
+#: Weights that meet every specification on the nominal model at the workbook's settings
+#: (the one-at-a-time tuning's result from Bryson's design).
+REFERENCE = {"q1": 100.0, "q2": 1000.0, "q3": 1.0, "q4": 0.4, "r": 1 / 3}
 
 
 def test_the_workbook_start_is_the_riccati_gain_of_q_i_r_1():
@@ -89,8 +90,10 @@ def _rig(beq):
 
 
 def _on(rig, name):
+    """Run a gain on ``rig`` with the controller the study simulates with."""
     def run(gain):
-        ctrl = LINK.runtime_controller(gain, SETUP.setpoint_samples(1e-3), sample_time_s=1e-3)
+        made = LINK.design_space().make(PARAMS, REFERENCE, gain=gain)
+        ctrl = made.make_controller(SETUP.setpoint_samples(1e-3), sample_time_s=1e-3)
         return run_tracking(name, rig, ctrl, SETUP)
     return run
 
@@ -99,7 +102,7 @@ def test_retune_when_the_rig_misses_a_specification():
     case = simulate_case(LINK, PARAMS, REFERENCE, label="flexlab's", author="tuner",
                          setup=SETUP)
     assert case.stage.passed
-    rig = _rig(0.05)  # much more friction than the design model: the rig is slower
+    rig = _rig(0.03)  # much more friction than the design model: the rig is slower
     measured = _on(rig, "full_state")(case.gain)
     assert not measured.specs["settling_time"].passed
     study = DesignStudy("LQR", case, case.label, (), case)
@@ -135,11 +138,8 @@ def test_the_study_again_from_its_record_draws_the_same_runs():
     config = cart.config_type()
     params = cart.nominal_parameters()
     setup = config.tracking_setup()
-    impl = simulate_case(cart, params, {"q1": 3e4, "q2": 1e4, "q3": 0.0, "q4": 300.0,
-                                        "r": 1.0, "integral": "none (LQR)"},
-                         label="x", author="y", setup=setup).stage
-    study = cart_study(cart, params, config, impl, setup)
-    again = rehydrate_study(cart, params, study.to_dict(), setup=setup, implemented=impl)
+    study = cart_study(cart, params, config, setup)
+    again = rehydrate_study(cart, params, study.to_dict(), setup=setup)
     for a, b in zip(study.variations, again.variations, strict=True):
         assert np.array_equal(a.case.stage.run["x_2"], b.case.stage.run["x_2"])
     assert np.array_equal(study.start.gain, again.start.gain)

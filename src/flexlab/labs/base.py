@@ -165,6 +165,10 @@ class Lab:
         results.json and recorded runs, with the typed parts its report draws recomputed
         by analysis only (no experiment); its :attr:`LabResult.results` are the recorded
         ones (``flexlab report DIR``, :mod:`flexlab.labs.rehydrate`).
+    workbook_settings : callable, optional
+        ``(config) -> sequence of Setting`` (:mod:`flexlab.labs.settings`): the run's
+        settings beside the workbook's, with their sources; results.json lists them and
+        names the deviations.
     """
 
     id: str
@@ -193,6 +197,7 @@ class Lab:
     frequency_analysis_note: str = ""
     design_space: Callable[[], Any] | None = None
     rehydrate: Callable[[Mapping[str, Any], Mapping[str, Run]], LabResult] | None = None
+    workbook_settings: Callable[[Any], Any] | None = None
 
     def config_fields(self) -> tuple[str, ...]:
         """Names of the options :attr:`config_type` takes."""
@@ -301,6 +306,10 @@ class LabResult:
 
             return copy.deepcopy(dict(self.recorded))
         out = self.header()
+        if self.lab.workbook_settings is not None:
+            from flexlab.labs.settings import settings_part
+
+            out.update(settings_part(self.lab.workbook_settings(self.config)))
         out.update({k: to_plain(v) for k, v in self.parts.items()})
         out.update({k: v.to_dict() for k, v in self.stages.items()})
         out["summary"] = {k: v.passed for k, v in self.stages.items()}

@@ -20,6 +20,10 @@ fast), and returns a :class:`DesignStudy`:
 * ``implemented`` -- the design the lab runs on the rig (flexlab's automatic tuner,
   the workbook's poles or the user's weights, labelled as such).
 
+Every case is simulated the same way, with the controller of the lab's design space (the
+workbook's velocity estimate), so that the designs compare like with like; the lab's own
+stages may use another estimate (its ``estimator`` setting).
+
 :func:`retune_on_rig` is workbook 000 sec. 3.4.2 steps 9-12: when the rig misses a
 specification the simulation met, the weights are tuned again against limits
 tightened by what the rig lost, and the new gain runs on the rig.
@@ -254,13 +258,17 @@ class DesignStudy:
 
 # --- simulating a case ------------------------------------------------------------------------
 def simulate_case(lab, params, values: Mapping[str, Any], *, label: str, author: str,
-                  setup: TrackingSetup) -> DesignCase:
-    """The lab's design from knob ``values`` on ``params``, simulated on ``setup``."""
-    from flexlab.simulation import lab_design_of, simulate
+                  setup: TrackingSetup, gain=None) -> DesignCase:
+    """The lab's design from knob ``values`` (or ``gain``, applied by the controller the
+    values choose) on ``params``, simulated on ``setup`` with the design space's controller."""
+    from flexlab.simulation import simulate
 
-    made = lab_design_of(lab, dict(values), params=params)
+    space = lab.design_space()
+    checked = space.check(dict(values))
+    made = space.make(params, checked, gain=None if gain is None else np.asarray(gain, float))
     stage = simulate(lab, made, setup=setup, name="design study")
-    return DesignCase(label, author, dict(values), made, stage)
+    return DesignCase(label, author, checked if gain is not None else dict(values), made,
+                      stage, from_gain=gain is not None)
 
 
 def _amplitude(stage: TrackingStage) -> float:
@@ -406,7 +414,7 @@ def vary_each(lab, params, base: DesignCase, *, setup: TrackingSetup, knobs: Seq
     return tuple(out)
 
 
-def design_study(lab, params, *, setup: TrackingSetup, implemented: TrackingStage,
+def design_study(lab, params, *, setup: TrackingSetup,
                  implemented_values: Mapping[str, Any], implemented_label: str,
                  implemented_author: str, implemented_gain=None,
                  start_values: Mapping[str, Any], start_label: str,
@@ -425,8 +433,6 @@ def design_study(lab, params, *, setup: TrackingSetup, implemented: TrackingStag
         The identified parameters.
     setup : TrackingSetup
         The tracking experiment of the run.
-    implemented : TrackingStage
-        The lab's own simulation stage of the design it runs on the rig.
     implemented_values, implemented_label, implemented_author
         That design's knob values, what it is, and who chose it.
     implemented_gain : array_like, optional
@@ -458,10 +464,8 @@ def design_study(lab, params, *, setup: TrackingSetup, implemented: TrackingStag
     knobs = tuple(knobs or [k.name for k in space.knobs
                             if k.name in space.active_knobs(start.values)])
     gain = None if implemented_gain is None else np.asarray(implemented_gain, dtype=float)
-    made = space.make(params, {**implemented_values, **fixed}, gain=gain)
-    impl = DesignCase(implemented_label, implemented_author,
-                      space.check({**implemented_values, **fixed}), made, implemented,
-                      from_gain=gain is not None)
+    impl = simulate_case(lab, params, {**implemented_values, **fixed}, label=implemented_label,
+                         author=implemented_author, setup=setup, gain=gain)
     base = impl if variations_around == "implemented" else start
     variations = vary_each(lab, params, base, setup=setup, knobs=knobs,
                              values_of=variation_values or {})
@@ -528,8 +532,8 @@ def _case_again(lab, params, d: Mapping[str, Any], setup: TrackingSetup) -> Desi
                          setup=setup)
 
 
-def rehydrate_study(lab, params, recorded: Mapping[str, Any], *, setup: TrackingSetup,
-                    implemented: TrackingStage) -> DesignStudy:
+def rehydrate_study(lab, params, recorded: Mapping[str, Any], *, setup: TrackingSetup
+                    ) -> DesignStudy:
     """The study of results.json's ``design_study`` again, its cases simulated anew.
 
     Simulation is deterministic, so the runs the report draws are those of the run; the
@@ -537,10 +541,9 @@ def rehydrate_study(lab, params, recorded: Mapping[str, Any], *, setup: Tracking
     """
     start = _case_again(lab, params, recorded["start"], setup)
     impl_d = recorded["implemented"]
-    gain = np.asarray(impl_d["K"], dtype=float) if impl_d.get("from_gain") else None
-    made = lab.design_space().make(params, impl_d["values"], gain=gain)
-    impl = DesignCase(impl_d["label"], impl_d["author"], impl_d["values"], made, implemented,
-                      from_gain=gain is not None)
+    impl = simulate_case(lab, params, impl_d["values"], label=impl_d["label"],
+                         author=impl_d["author"], setup=setup,
+                         gain=impl_d["K"] if impl_d.get("from_gain") else None)
     base = impl if recorded["variation_base"] == impl.label else start
     variations = tuple(Variation(v["knob"], v["change"], v["direction"],
                                  _case_again(lab, params, v, setup))

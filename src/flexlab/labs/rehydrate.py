@@ -81,10 +81,9 @@ def _result(lab, results, runs, *, params, config, parts, stages, extras=None) -
 def _study(lab, params, results, stages, setup) -> dict[str, Any]:
     from flexlab.labs.design_study import rehydrate_study
 
-    if "design_study" not in results or "simulation" not in stages:
+    if "design_study" not in results:
         return {}
-    return {"design_study": rehydrate_study(lab, params, results["design_study"], setup=setup,
-                                            implemented=stages["simulation"])}
+    return {"design_study": rehydrate_study(lab, params, results["design_study"], setup=setup)}
 
 
 def link(lab: Lab, results: Mapping[str, Any], runs: Mapping[str, Run]) -> LabResult:

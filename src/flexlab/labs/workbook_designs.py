@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from flexlab.labs.design_study import DesignStudy, design_study
-from flexlab.tracking import TrackingSetup, TrackingStage
+from flexlab.tracking import TrackingSetup
 
 __all__ = ["BRYSON_RANGES_003", "CART_START", "JOINT_VARIATIONS", "LINK_START", "cart_study",
            "joint_study", "link_study"]
@@ -43,20 +43,23 @@ def _weights(q: Sequence[float], r: float) -> dict[str, float]:
     return {**{f"q{i}": float(v) for i, v in enumerate(q, start=1)}, "r": float(r)}
 
 
-def link_study(lab, params, design, simulation: TrackingStage, setup: TrackingSetup
-               ) -> DesignStudy:
+def link_study(lab, params, design, setup: TrackingSetup) -> DesignStudy:
     """The link's design work (workbook 000 sec. 3.4.1, lab 003 Part B).
 
     ``design`` is the lab's :class:`~flexlab.labs.parts.DesignPart` (its ``weights``
-    detail says whether the user gave them or flexlab's tuner chose them).
+    detail says whether the user gave them or flexlab chose them; ``rig_tuning`` that they
+    were tuned on the rig).
     """
     w = design.details["weights"]
     by_user = w.get("rule") == "given by the user"
+    author = ("given by the user" if by_user else
+              "flexlab: q3 tuned in simulation, then on the rig" if "rig_tuning" in
+              design.details else "flexlab's automatic tuner")
     return design_study(
-        lab, params, setup=setup, implemented=simulation,
+        lab, params, setup=setup,
         implemented_values=_weights(w["chosen_q"], w["chosen_r"]),
-        implemented_label="your weights (--q, --r)" if by_user else "flexlab's tuned weights",
-        implemented_author="given by the user" if by_user else "flexlab's automatic tuner",
+        implemented_label="your weights (--q, --r)" if by_user else "flexlab's weights",
+        implemented_author=author,
         start_values=LINK_START, start_label="workbook start: Q = I, R = 1",
         bryson_ranges=BRYSON_RANGES_003, tune_from="bryson",
         notes=("the q_i study varies each weight by a decade from Q = I, R = 1, as workbook "
@@ -64,8 +67,7 @@ def link_study(lab, params, design, simulation: TrackingStage, setup: TrackingSe
                "Bryson's maxima are taken inside lab 003's suggested ranges"))
 
 
-def joint_study(lab, params, config, design, simulation: TrackingStage, setup: TrackingSetup
-                ) -> DesignStudy:
+def joint_study(lab, params, config, design, setup: TrackingSetup) -> DesignStudy:
     """The joint's placement study (workbook 001 sec. 3.1 and 3.4.1); ``design`` is the
     lab's :class:`~flexlab.labs.parts.DesignPart`."""
     given = config.poles is not None
@@ -73,27 +75,31 @@ def joint_study(lab, params, config, design, simulation: TrackingStage, setup: T
     values: Mapping[str, Any] = start if given else {
         "zeta": config.zeta, "wn": config.wn, "p3": config.extra_poles[0],
         "p4": config.extra_poles[1]}
-    custom = given or dict(values) != start
+    default = type(config)()
+    flexlab = {"zeta": default.zeta, "wn": default.wn, "p3": default.extra_poles[0],
+               "p4": default.extra_poles[1]}
+    label, author = (("the workbook's poles", "workbook") if not given and dict(values) == start
+                     else ("flexlab's poles", "flexlab (its default dominant pair)")
+                     if not given and dict(values) == flexlab else
+                     ("your poles", "given by the user"))
     return design_study(
-        lab, params, setup=setup, implemented=simulation, implemented_values=values,
+        lab, params, setup=setup, implemented_values=values,
         implemented_gain=design.gain if given else None,
-        implemented_label="your poles" if custom else "the workbook's poles",
-        implemented_author="given by the user" if custom else "workbook",
+        implemented_label=label, implemented_author=author,
         start_values=start, start_label="workbook poles: ζ = 0.6, ωn = 20 rad/s, -30, -40",
         variation_values=JOINT_VARIATIONS,
         notes=("each of ζ, ωn and the extra poles is moved alone from the workbook's "
                "poles; the moves are flexlab's choice",))
 
 
-def cart_study(lab, params, config, simulation: TrackingStage, setup: TrackingSetup
-               ) -> DesignStudy:
+def cart_study(lab, params, config, setup: TrackingSetup) -> DesignStudy:
     """The cart's LQR work (lab 004 sec. 7.3 steps 7-9)."""
     q, r = config.weights()
     by_user = config.q is not None or config.r is not None
     space = lab.design_space()
     plain = space.choice("integral").options[-1]  # "none (LQR)": the LQR stage
     return design_study(
-        lab, params, setup=setup, implemented=simulation, implemented_values=_weights(q, r),
+        lab, params, setup=setup, implemented_values=_weights(q, r),
         implemented_label="your weights (--q, --r)" if by_user else "flexlab's weights",
         implemented_author="given by the user" if by_user else
         "flexlab (tuned on the twin; docs/labs/linear-flexible-joint.md)",

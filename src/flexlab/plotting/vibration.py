@@ -186,4 +186,5 @@ def _bode_panel(ax, analyses: Mapping[str, object], panel: str, *, titled: bool)
     ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
     ax.grid(True, which="major", alpha=0.3)
     ax.grid(True, which="minor", alpha=0.12)
-    ax.legend(loc="upper left" if phase else "lower left")
+    if not titled or panel == "closed":  # one legend: the panels show the same two loops
+        ax.legend(loc="upper left" if phase else "lower left")

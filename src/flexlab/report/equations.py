@@ -140,9 +140,10 @@ COMPANION = (
     r" & -a_2 & -a_3 \end{bmatrix}, \qquad \bar{B} = \begin{bmatrix} 0 \\ 0 \\ 0 \\ 1"
     r"\end{bmatrix}",
     r"T_c = \begin{bmatrix} \bar{B} & \bar{A}\bar{B} & \bar{A}^2\bar{B} & \bar{A}^3\bar{B}"
-    r"\end{bmatrix}, \qquad W = T_c T^{-1}, \qquad \bar{x} = Wx",
+    r"\end{bmatrix}, \qquad W = T T_c^{-1}, \qquad W^{-1} A W = \bar{A}, \quad "
+    r"W^{-1} B = \bar{B}",
     r"\bar{K} = \begin{bmatrix} d_0 - a_0 & d_1 - a_1 & d_2 - a_2 & d_3 - a_3 \end{bmatrix},"
-    r" \qquad K = \bar{K} W",
+    r" \qquad K = \bar{K} W^{-1}",
     r"p_{1,2} = -\zeta\omega_n \pm j\,\omega_n\sqrt{1 - \zeta^2}",
 )
 

@@ -13,6 +13,7 @@ import numpy as np
 from flexlab.report import design_work as dw
 from flexlab.report import equations as eq
 from flexlab.report.mathml import matrix_latex
+from flexlab.report.rotary_designs import estimates_table, workbook_design_section
 from flexlab.report.rotary_sections import (
     overlay,
     partial_state_analysis,
@@ -24,7 +25,7 @@ from flexlab.report.text import fixed, matrix_mathml, poles_text
 from flexlab.report.text import table_value as _num
 from flexlab.report.workbook import answer, question, specifications_list, steps
 
-__all__ = ["control_section", "polynomial_latex"]
+__all__ = ["control_section", "dominant_pair", "polynomial_latex"]
 
 ARM = "arm deflection α (deg)"
 
@@ -45,10 +46,24 @@ def polynomial_latex(c) -> str:
     return text.replace("- ", "-", 1) if text.startswith("- ") else text
 
 
+def dominant_pair(pairs) -> tuple[float, float]:
+    """``(zeta, omega_n)`` of the first complex pole of ``[re, im]`` pairs.
+
+    Examples
+    --------
+    >>> [round(v, 6) for v in dominant_pair([[-40, 0], [-12, -16], [-12, 16]])]
+    [0.6, 20.0]
+    """
+    p = next(complex(a, b) for a, b in pairs if abs(b) > 1e-9)
+    return -p.real / abs(p), abs(p)
+
+
 def _prelab(ctx: ReportContext) -> None:
     rep, r = ctx.report, ctx.results
-    d, model = r["design"], r["model"]
-    spec = d["specification"]
+    d, model = r.get("workbook_design", r["design"]), r["model"]
+    zeta, wn = dominant_pair(d["desired_poles"])
+    extra = sorted((a for a, b in d["desired_poles"] if abs(b) <= 1e-9), reverse=True)
+    spec = {"zeta": zeta, "wn_rad_s": wn, "extra_poles": extra}
     rep.heading("Pre-lab questions (sec. 3.3)", 3)
     question(rep, "Question 1.", "Is the system stable, marginally stable or unstable?")
     answer(rep, f"The open-loop poles are {poles_text(model['open_loop_poles'])} rad/s: "
@@ -64,8 +79,8 @@ def _prelab(ctx: ReportContext) -> None:
              "−30 and −40, and the desired characteristic equation.")
     rep.equation(eq.COMPANION[4])
     wd = spec["wn_rad_s"] * np.sqrt(1 - spec["zeta"] ** 2)
-    answer(rep, f"ζ = {spec['zeta']:g} and ω_n = {spec['wn_rad_s']:g} rad/s give p1,2 = "
-           f"{-spec['zeta'] * spec['wn_rad_s']:g} ± {wd:.4g}j; with p3 = "
+    answer(rep, f"ζ = {spec['zeta']:.4g} and ω_n = {spec['wn_rad_s']:.4g} rad/s give p1,2 = "
+           f"{-spec['zeta'] * spec['wn_rad_s']:.4g} ± {wd:.4g}j; with p3 = "
            f"{spec['extra_poles'][0]:g} and p4 = {spec['extra_poles'][1]:g}:")
     rep.equation(r"\Delta_d(s) = " + polynomial_latex(d["characteristic_polynomial"]))
     question(rep, "Question 5.", "The companion gain K̄ that places the poles of Ā − B̄K̄.")
@@ -81,9 +96,10 @@ def _procedure(ctx: ReportContext) -> None:
                   "poles where the specifications want them.")
     steps(rep, ["Check controllability with the rank of T (step 2).",
                 "Form T, the companion matrices and their controllability matrix Tc, its "
-                "inverse, and W = Tc T⁻¹ (step 3).",
-                "Take the companion gain of the pre-lab, K = K̄ W, and check the closed-loop "
-                "poles (steps 4-5); compare with a library's pole placement (step 6).",
+                "inverse, and W = T Tc⁻¹ (step 3).",
+                "Take the companion gain of the pre-lab, K = K̄ W⁻¹, and check the "
+                "closed-loop poles (steps 4-5); compare with a library's pole placement "
+                "(step 6).",
                 "Move ζ, ω_n and each extra pole alone, and see what each does (a placement "
                 "study in simulation; flexlab's addition)."])
     rep.paragraph("Simulation (sec. 3.4.2), implementation (sec. 3.4.3) and partial-state "
@@ -98,12 +114,14 @@ def _procedure(ctx: ReportContext) -> None:
 def _design_results(ctx: ReportContext) -> None:
     rep, d = ctx.report, ctx.results["design"]
     rep.heading("Control design (sec. 3.4.1)", 4)
-    rep.paragraph("The companion form and the gain, in the convention used here (x̄ = W x):")
+    rep.paragraph("The companion form and the gain, as workbook 001 sec. 3.2.3-3.2.4 define "
+                  "them (x = W x̄):")
     for latex in (*eq.CONTROLLABILITY, *eq.COMPANION[:4]):
         rep.equation(latex)
     rep.matrix("T", d["T"])
     rep.matrix("T_c", d["Tc"])
-    rep.matrix("T_c^{-1}", np.linalg.inv(np.asarray(d["Tc"], float)))
+    rep.matrix("T_c^{-1}", d["Tc_inv"] if "Tc_inv" in d else
+               np.linalg.inv(np.asarray(d["Tc"], float)))
     rep.matrix("W", d["W"])
     rep.matrix("K", [d["K"]])
     spec = d["specification"]
@@ -130,7 +148,23 @@ def _design_results(ctx: ReportContext) -> None:
 
 
 def _table2(ctx: ReportContext) -> None:
-    r, d = ctx.results, ctx.results["design"]
+    r = ctx.results
+    wb = r.get("workbook_design")
+    if wb:
+        rows = _table2_rows(wb, (("Simulation", wb.get("simulation")),
+                                 ("Implementation (rig, full state)", wb.get("full_state"))))
+        ctx.report.table(["description", "symbol", "value", "unit"], rows, raw_cells=True,
+                         caption="Workbook Table 2: control results with the workbook's poles")
+    d = r["design"]
+    if not wb or [round(k, 9) for k in d["K"]] != [round(k, 9) for k in wb["K"]]:
+        rows = _table2_rows(d, tuple((title, r[st]) for title, st in (
+            ("Simulation", "simulation"), ("Implementation (rig, full state)", "full_state"),
+            ("Implementation (rig, partial state)", "partial_state"))))
+        ctx.report.table(["description", "symbol", "value", "unit"], rows, raw_cells=True,
+                         caption="Workbook Table 2 for the design this run used")
+
+
+def _table2_rows(d, stages) -> list[list]:
     t2 = [["<b>Pre-lab questions</b>", "", "", ""],
           ["desired poles", "DP", poles_text(d["desired_poles"]), "rad/s"],
           ["companion gain", "K̄", f"[{', '.join(f'{v:.4g}' for v in d['Kc'])}]", ""],
@@ -138,38 +172,31 @@ def _table2(ctx: ReportContext) -> None:
           ["transformation matrix", "W", matrix_mathml(d["W"]), ""],
           ["control gain", "K", f"[{', '.join(f'{v:.4g}' for v in d['K'])}]", ""],
           ["closed-loop poles", "CLP", poles_text(d["closed_loop_poles"]), "rad/s"]]
-    for title, st in (("Simulation", "simulation"),
-                      ("Implementation (rig, full state)", "full_state"),
-                      ("Implementation (rig, partial state)", "partial_state")):
-        s = r[st]
+    for title, s in stages:
+        if not s:
+            continue
         t2 += [[f"<b>{title}</b>", "", "", ""],
                ["settling time", "ts", _num(s["settling_time_s"]), "s"],
                ["percent overshoot", "PO", _num(s["overshoot_percent"]), "%"],
                ["maximum deflection", "|α|max", _num(s["max_abs_deflection_deg"]), "deg"],
                ["maximum voltage", "|Vm|max", _num(s["max_abs_voltage_V"]), "V"]]
-    ctx.report.table(["description", "symbol", "value", "unit"], t2,
-                     caption="Workbook Table 2: control results", raw_cells=True)
+    return t2
 
 
 def _velocity(ctx: ReportContext) -> None:
     ve = ctx.results.get("velocity_estimation")
     if not ve:
         return
-    rows = [[label, _num(e["settling_time_s"]), _num(e["overshoot_percent"]),
-             _num(e["max_abs_deflection_deg"]), _num(e["max_abs_voltage_V"]),
-             _num(e["voltage_ripple_rms_V"])]
-            for label, e in (("high-gain observer (2nd order)", ve["observer"]),
-                             ("filtered derivative (1st order)", ve["filtered_derivative"]))]
-    ctx.report.table(["velocity estimate", "ts (s)", "PO (%)", "|α|max (deg)", "|Vm|max (V)",
-                      "Vm ripple RMS (V)"], rows,
-                     caption=f"Full-state feedback on the rig with both estimators at the same "
-                     f"bandwidth ({', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); "
-                     f"ripple: {ve['ripple_rule']}")
-    ctx.report.paragraph("The velocity estimate (the workbook's high-gain observer, and a "
-                         "first-order filtered derivative for comparison): both differentiate "
-                         "the encoder angles alike at low frequency, so the step metrics barely "
-                         "change; the observer's second-order roll-off passes less of the "
-                         "encoder's quantization steps to the motor voltage.")
+    labels = {"kalman": "Kalman filter of the model", "observer": "high-gain observer",
+              "filtered_derivative": "filtered derivative"}
+    rows = [(labels[k] + (" (this run's)" if k.replace("observer", "high_gain_observer")
+                          == ve.get("estimator", "").replace("-", "_") else ""), ve[k])
+            for k in labels if isinstance(ve.get(k), dict) and "settling_time_s" in ve[k]]
+    estimates_table(ctx, "State estimates compared", rows, level=4, note=(
+        "The observers and filtered derivatives differentiate the encoder angles (bandwidths "
+        f"{', '.join(f'{c:.0f}' for c in ve['cutoff_rad_s'])} rad/s); the Kalman filter "
+        "estimates the state from both angles and the applied voltage. Fewer quantization "
+        "steps reach the motor voltage with the model-based estimate."))
 
 
 def _analysis(ctx: ReportContext, nums) -> None:
@@ -210,7 +237,6 @@ def _analysis(ctx: ReportContext, nums) -> None:
                       + "; ".join(texts) + ". A lower ζ overshoots more; a lower ω_n slows "
                       "the servo; a higher ω_n or faster extra poles ask for more voltage.")
     partial_state_analysis(ctx, full=nums.get("full_vs_partial"), body="arm")
-    _velocity(ctx)
 
 
 def _fmt(v) -> str:
@@ -241,12 +267,20 @@ def control_section(ctx: ReportContext) -> None:
     rep.heading("Control design (workbook sec. 3)")
     rep.heading("Specifications (sec. 3.1)", 3)
     spec = r["design"]["specification"]
+    wb = r.get("workbook_design", r["design"])
+    zeta, wn = dominant_pair(wb["desired_poles"])
+    extra = sorted((a for a, b in wb["desired_poles"] if abs(b) <= 1e-9), reverse=True)
+    own = (spec["zeta"], spec["wn_rad_s"], tuple(spec["extra_poles"])) != (
+        round(zeta, 9), round(wn, 9), tuple(extra))
     specifications_list(rep, r["simulation"]["specs"], intro=(
         f"While the servo tracks a ±{r['config']['amplitude_deg']:g} deg, "
         f"{r['config']['frequency_Hz']:g} Hz square wave (the settling time to "
         f"{r['simulation']['settling_band_percent']:g} % of the final angle), with the "
-        f"closed-loop poles at ζ = {spec['zeta']:g}, ω_n = {spec['wn_rad_s']:g} rad/s and "
-        f"{', '.join(f'{p:g}' for p in spec['extra_poles'])}:"))
+        f"closed-loop poles at ζ = {zeta:.3g}, ω_n = {wn:.3g} rad/s and "
+        f"{', '.join(f'{p:g}' for p in extra)}"
+        + (f" (this run places ζ = {spec['zeta']:g}, ω_n = {spec['wn_rad_s']:g} rad/s and "
+           f"{', '.join(f'{p:g}' for p in spec['extra_poles'])}: see the settings table; the "
+           "workbook's poles run beside them)" if own else "") + ":"))
     _prelab(ctx)
     _procedure(ctx)
     rep.heading("Results", 3)
@@ -269,6 +303,8 @@ def control_section(ctx: ReportContext) -> None:
         title="Full- and partial-state feedback on the rig", alpha_label=ARM,
         caption="The placed gain with all four states (solid), and with the α and α̇ gains "
         "set to zero (dash-dotted).")
+    _velocity(ctx)
+    workbook_design_section(ctx, "The workbook's poles on the rig", level=4)
     _table2(ctx)
     _analysis(ctx, nums)
     _conclusions(ctx)

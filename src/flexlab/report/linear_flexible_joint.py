@@ -20,7 +20,13 @@ from flexlab.plotting.traces import draw_trace
 from flexlab.report import equations as eq
 from flexlab.report.cart_control import STAGES, control_sections, knowledge_test
 from flexlab.report.html import Report
-from flexlab.report.sections import ReportContext, method_notes, parameters_table, rig_note
+from flexlab.report.sections import (
+    ReportContext,
+    method_notes,
+    parameters_table,
+    rig_note,
+    settings_table,
+)
 from flexlab.report.text import fixed, matrix_mathml
 from flexlab.report.text import poles_text as _poles
 from flexlab.report.workbook import (
@@ -253,6 +259,7 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
                                    hide_truth=hide_truth)
     rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
     _objectives(ctx)
+    settings_table(ctx)
     _preliminary(ctx)
     _identification(ctx)
     control_sections(ctx, cart_figure)

@@ -14,6 +14,7 @@ import numpy as np
 
 from flexlab.report import design_work as dw
 from flexlab.report import equations as eq
+from flexlab.report.rotary_designs import estimates_table, link_tuning_section
 from flexlab.report.rotary_sections import (
     overlay,
     partial_state_analysis,
@@ -190,7 +191,19 @@ def _simulation_results(ctx: ReportContext) -> None:
 def _rig_results(ctx: ReportContext) -> dict[str, int]:
     rep, r = ctx.report, ctx.results
     rep.heading("Implementation (sec. 3.4.2)", 4)
-    nums = {"full_state": _rig_and_model(ctx, "full_state", "Step 7: full-state feedback")}
+    tuned = "simulation_design" in r and r["design"].get("rig_tuning")
+    nums = {"full_state": _rig_and_model(
+        ctx, "full_state", "Step 10: the weights tuned on the rig" if tuned else
+        "Step 7: full-state feedback")}
+    if tuned:
+        on = r["simulation_design"]["on_the_rig"]
+        rep.paragraph(
+            "Steps 7-8: the simulation's design on the rig settles in "
+            f"{_num(on['settling_time_s'])} s with {_num(on['overshoot_percent'])} % overshoot "
+            f"and |α|max {_num(on['max_abs_deflection_deg'])} deg; steps 9-11: q3 is tuned "
+            "again on the rig, trial by trial (the table below), and the chosen weights run "
+            f"once more as the full-state stage (Figure {nums['full_state']}).")
+        link_tuning_section(ctx, "Re-tuning on the rig (steps 9-11)", level=5)
     d, _ = dw.study(ctx)
     retune = (d or {}).get("retune")
     if retune is not None:
@@ -203,15 +216,19 @@ def _rig_results(ctx: ReportContext) -> dict[str, int]:
                           f"{dw.weights_text(t['result'])}, K = {dw.gain_text(t['result'])}.")
             nums.update(tracking_results(ctx, {"full_state_retuned": "Step 10: the re-tuned "
                                                "gain on the rig"}, alpha_label=ALPHA))
+    est = r.get("estimation", {})
+    rows = [(f"{est['estimator']} (this run's)" if key == "full_state"
+             else key[len("full_state_"):].replace("_", " "),
+             {**(r[key] if key == "full_state" else est[key]), "voltage_ripple_rms_V": value})
+            for key, value in est.get("voltage_ripple_rms_V", {}).items()]
+    estimates_table(ctx, "State estimates compared", rows, level=5, note=(
+        "The filtered derivative of α̇ at 5 Hz, which the strain gauge's second bending mode "
+        "needs, lags the link mode; the Kalman filter of the identified model estimates both "
+        "rates from both angles and the applied voltage, with the quantization and gauge "
+        "noise in its design."))
     rep.heading("Partial-state feedback (sec. 3.4.3)", 4)
     nums["partial_state"] = _rig_and_model(ctx, "partial_state",
                                            "Step 6: partial-state feedback")
-    nums["full_vs_partial"] = overlay(
-        ctx, "full_vs_partial", [("full-state", ctx.runs["full_state"], "#1f77b4"),
-                                 ("partial-state", ctx.runs["partial_state"], "#ff7f0e")],
-        title="Full- and partial-state feedback on the rig", alpha_label=ALPHA,
-        caption="The same LQR gain with all four states fed back (solid), and with the link "
-        "angle and rate gains set to zero (dash-dotted).")
     _table2(ctx)
     return nums
 
@@ -235,15 +252,23 @@ def _rig_and_model(ctx: ReportContext, stage: str, title: str) -> int:
 def _table2(ctx: ReportContext) -> None:
     r = ctx.results
     d, _ = dw.study(ctx)
-    impl = d["implemented"] if d else {"Q_diagonal": np.diag(r["design"]["Q"]).tolist(),
-                                       "R": r["design"]["R"][0][0], "K": r["design"]["K"]}
-    blocks = [("LQR simulation", "simulation", impl), ("LQR implementation", "full_state", impl)]
+
+    def weights(design):
+        return {"Q_diagonal": np.diag(design["Q"]).tolist(), "R": design["R"][0][0],
+                "K": design["K"]}
+
+    rig, sim = weights(r["design"]), weights(r.get("simulation_design", r["design"]))
+    blocks = [("LQR simulation", r["simulation"], sim)]
+    if "simulation_design" in r:  # the simulation's design on the rig, then q3 re-tuned there
+        blocks += [("LQR implementation", r["simulation_design"]["on_the_rig"], sim),
+                   ("LQR implementation, re-tuned on the rig", r["full_state"], rig)]
+    else:
+        blocks.append(("LQR implementation", r["full_state"], rig))
     if "full_state_retuned" in r:
-        blocks.append(("LQR implementation, re-tuned", "full_state_retuned",
+        blocks.append(("LQR implementation, re-tuned", r["full_state_retuned"],
                        d["retune"]["tuning"]["result"]))
     rows = []
-    for title, stage, case in blocks:
-        s = r[stage]
+    for title, s, case in blocks:
         rows += [[f"<b>{title}</b>", "", "", ""],
                  ["LQR weighting matrix", "Q",
                   f"diag({', '.join(f'{v:.4g}' for v in case['Q_diagonal'])})", ""],
@@ -261,16 +286,24 @@ def _analysis(ctx: ReportContext, nums: Mapping[str, int]) -> None:
     d, _ = dw.study(ctx)
     rep.heading("Analysis", 3)
     sim, full = r["simulation"], r["full_state"]
+    same = r["simulation_design"]["on_the_rig"] if "simulation_design" in r else full
+    slower = as_number(same["settling_time_s"]) > as_number(sim["settling_time_s"])
+    swings = same["max_abs_deflection_deg"] > sim["max_abs_deflection_deg"]
     rep.paragraph(
         f"Settling time and overshoot (steps 7, 8 and 11) are measured on every step of the "
         f"square wave against the commanded level, with a {sim['settling_band_percent']:g} % "
         "band, and the worst step counts (Appendix A). Simulated: ts = "
-        f"{sim['settling_time_s']:.3f} s, PO = {sim['overshoot_percent']:.2f} %, |α|max = "
-        f"{sim['max_abs_deflection_deg']:.2f} deg; on the rig: ts = "
-        f"{full['settling_time_s']:.3f} s, PO = {full['overshoot_percent']:.2f} %, |α|max = "
-        f"{full['max_abs_deflection_deg']:.2f} deg (Figure {nums.get('full_state')}). The rig "
-        "is a little slower and swings the link a little more: its friction is partly "
-        "Coulomb friction, and its link has bending modes the model lacks.")
+        f"{_num(sim['settling_time_s'])} s, PO = {_num(sim['overshoot_percent'])} %, |α|max "
+        f"= {_num(sim['max_abs_deflection_deg'])} deg; the same design on the rig: ts = "
+        f"{_num(same['settling_time_s'])} s, PO = {_num(same['overshoot_percent'])} %, "
+        f"|α|max = {_num(same['max_abs_deflection_deg'])} deg. The rig is "
+        f"{'slower' if slower else 'no slower'} and swings the link "
+        f"{'more' if swings else 'no more'}: its friction is partly Coulomb friction, and its "
+        "link has bending modes the model lacks."
+        + (f" With q3 tuned on the rig (step 11): ts = {_num(full['settling_time_s'])} s, PO = "
+           f"{_num(full['overshoot_percent'])} %, |α|max = "
+           f"{_num(full['max_abs_deflection_deg'])} deg (Figure {nums.get('full_state')})."
+           if same is not full else ""))
     if d is not None:
         start, t = d["start"], d.get("tuning")
         rep.paragraph(
@@ -290,7 +323,8 @@ def _analysis(ctx: ReportContext, nums: Mapping[str, int]) -> None:
                 f"|α|max = {res['max_abs_deflection_deg']:.2f} deg, |Vm|max = "
                 f"{res['max_abs_voltage_V']:.2f} V ({t['stop_reason']}). The design on the "
                 f"rig is {d['implemented']['label']} ({d['implemented']['author']}).")
-    partial_state_analysis(ctx, full=nums.get("full_vs_partial"), body="link")
+    partial_state_analysis(ctx, full=(nums.get("full_state"), nums.get("partial_state")),
+                           body="link")
 
 
 def _conclusions(ctx: ReportContext) -> None:
@@ -310,6 +344,16 @@ def _conclusions(ctx: ReportContext) -> None:
     steps(rep, items)
 
 
+def _limiter(config: Mapping[str, Any]) -> str:
+    """How the setpoint is rate limited, in words."""
+    if config.get("rate_limit_deg_s") is not None:
+        return f" (rate limited to {config['rate_limit_deg_s']:g} deg/s)"
+    if config.get("slew_per_s") is not None:
+        return (f" (through a rate limiter of {config['slew_per_s']:g} /s on the unit wave, "
+                f"{config['slew_per_s'] * config['amplitude_deg']:g} deg/s)")
+    return " (no rate limiter)"
+
+
 def control_section(ctx: ReportContext) -> None:
     """Section 3 of the link's report."""
     rep, r = ctx.report, ctx.results
@@ -317,8 +361,7 @@ def control_section(ctx: ReportContext) -> None:
     rep.heading("Specifications (sec. 3.1)", 3)
     specifications_list(rep, r["simulation"]["specs"], intro=(
         f"While the servo tracks a ±{r['config']['amplitude_deg']:g} deg, "
-        f"{r['config']['frequency_Hz']:g} Hz square wave (rate limited to "
-        f"{r['config']['rate_limit_deg_s']:g} deg/s):"))
+        f"{r['config']['frequency_Hz']:g} Hz square wave{_limiter(r['config'])}:"))
     _prelab(ctx)
     _procedure(ctx)
     rep.heading("Results", 3)

@@ -31,7 +31,13 @@ from flexlab.report.rotary_sections import (
     validation_analysis,
     validation_results,
 )
-from flexlab.report.sections import ReportContext, method_notes, parameters_table, rig_note
+from flexlab.report.sections import (
+    ReportContext,
+    method_notes,
+    parameters_table,
+    rig_note,
+    settings_table,
+)
 from flexlab.report.workbook import (
     answer,
     conclusions_table,
@@ -236,6 +242,7 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
     rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "
              "across the spring joint.")
     _objectives(ctx)
+    settings_table(ctx)
     _modelling(ctx)
     control_section(ctx)
     _conclusions(ctx)

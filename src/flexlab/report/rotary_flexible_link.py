@@ -20,6 +20,7 @@ from flexlab.report import equations as eq
 from flexlab.report.html import Report
 from flexlab.report.link_control import control_section
 from flexlab.report.link_vibration import add_sections
+from flexlab.report.rotary_designs import spec_set_003_section
 from flexlab.report.rotary_sections import (
     STAGE_TITLES,
     model_analysis,
@@ -29,7 +30,13 @@ from flexlab.report.rotary_sections import (
     validation_analysis,
     validation_results,
 )
-from flexlab.report.sections import ReportContext, method_notes, parameters_table, rig_note
+from flexlab.report.sections import (
+    ReportContext,
+    method_notes,
+    parameters_table,
+    rig_note,
+    settings_table,
+)
 from flexlab.report.workbook import (
     answer,
     conclusions_table,
@@ -171,6 +178,8 @@ def validation_reasons(results) -> list[str]:
 
 #: Why a stage can miss a specification, for the conclusions.
 WHY = {
+    "spec_set_003": "a step without the rate limiter puts K1 times the whole 30 deg on the "
+                    "motor at the first sample; the square-wave design is not detuned for it",
     "partial_state": "without the α and α̇ feedback nothing damps the link's swing, and the "
                      "servo's settling waits for the ringing to die out",
     "full_state": "the rig has friction and bending modes the design model lacks",
@@ -185,9 +194,11 @@ def _conclusions(ctx: ReportContext) -> None:
     stages = {k: v for k, v in ALL_STAGES.items() if k in r}
     rep.heading("Conclusions")
     band = r["simulation"]["settling_band_percent"]
+    if "spec_set_003" in r:
+        stages = {**stages, "spec_set_003": "Seed 003's 30 deg step (simulation)"}
     conclusions_table(rep, r, stages, caption=f"workbook sec. 3.1, ±"
                       f"{r['config']['amplitude_deg']:g} deg square wave, {band:g} % settling "
-                      "band")
+                      "band; seed 003's step set")
     missed_paragraphs(rep, r, stages, WHY,
                       all_met="Every specification is met in simulation and on the rig, with full- "
                       "and partial-state feedback.")
@@ -201,25 +212,36 @@ def _conclusions(ctx: ReportContext) -> None:
 
 def notes_text(results) -> str:
     """How the link lab's numbers are measured (the method notes)."""
-    cut = results["config"]["derivative_cutoff_rad_s"]
+    config = results["config"]
+    cut = config["derivative_cutoff_rad_s"]
     band = results["simulation"]["settling_band_percent"]
+    rule = results["simulation"].get("settling_band_rule", "step")
+    of = "the commanded level" if rule == "level" else "the step size"
+    estimate = (
+        "The state is estimated on the rig and in simulation by the same steady-state Kalman "
+        "filter of the identified model, fed with both measured angles and the applied "
+        "voltage (a named deviation from the workbook's filtered derivatives, which are run "
+        "beside it with the same gain). " if config.get("estimator") == "kalman" else
+        "Velocities are obtained on the rig and in simulation by the same filtered "
+        f"differentiation of the measured angles (cut-offs: θ̇ {cut[0]:.0f} rad/s, α̇ "
+        f"{cut[1]:.0f} rad/s); the α̇ filter is kept low because the strain gauge sees the "
+        "second bending mode strongly, and feeding it back at high bandwidth destabilizes "
+        "that mode. ")
     return (
         "Step metrics are measured for each step of the square wave against the commanded "
         "level, also for steps that start from −30 deg: settling time is the last exit from "
-        f"the {band:g} % band around the target, measured from the switching instant of the "
-        "square wave (before the rate limiter); overshoot is the excursion past the target as "
-        "a percentage of the step size. The first step, from rest and half the size, is listed "
-        "but not counted. The voltage is the controller's demand before the ±10 V clip, so a "
-        "design that would saturate fails. Velocities are obtained on the rig and in "
-        "simulation by the same filtered differentiation of the measured angles (cut-offs: θ̇ "
-        f"{cut[0]:.0f} rad/s, α̇ {cut[1]:.0f} rad/s). The α̇ filter is kept low because the "
-        "strain gauge sees the second bending mode strongly, and feeding it back at high "
-        "bandwidth destabilizes that mode. The link angle is zeroed on its first reading of "
-        "each run. The short voltage bursts on the rig are single encoder counts (0.088 deg) "
-        "differentiated by the θ̇ filter; the figures draw such long, dense traces as a band "
-        "(the smallest and largest sample of each pixel column) around their mean. The design "
-        "study's responses are simulated on the identified model with the lab's own controller "
-        "(filtered derivatives, the gauge zeroed), exactly as the simulation stage.")
+        f"the band of {band:g} % of {of} around the target, measured from the switching "
+        "instant of the square wave (before the rate limiter); the settling time in the band "
+        "of the other rule is listed beside it in results.json. Overshoot is the excursion "
+        "past the target as a percentage of the step size. The first step, from rest and half "
+        "the size, is listed but not counted. The voltage is the controller's demand before "
+        "the ±10 V clip, so a design that would saturate fails. " + estimate +
+        "The link angle is zeroed on its first reading of each run. Single encoder counts "
+        "(0.088 deg) show as short voltage bursts on the rig; the figures draw such long, "
+        "dense traces as a band (the smallest and largest sample of each pixel column) around "
+        "their mean. The design study's responses are simulated on the identified model with "
+        f"the workbook's filtered derivatives (cut-offs {cut[0]:.0f} and {cut[1]:.0f} rad/s) "
+        "and the gauge zeroed, the same for every design.")
 
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
@@ -228,10 +250,12 @@ def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False)
                                    hide_truth=hide_truth)
     rig_note(ctx, "All angles are shown in degrees; computations use radians.")
     _objectives(ctx)
+    settings_table(ctx)
     _modelling(ctx)
     control_section(ctx)
     ctx.report.heading("Vibration analysis (lab 003)")
     add_sections(ctx, level=3)
+    spec_set_003_section(ctx, "Seed 003's specification set", level=3)
     _conclusions(ctx)
     method_notes(ctx, "Method notes", notes_text(ctx.results))
     parameters_table(ctx, heading="Design-model parameters", notes=(SOURCES,), appendix=True)

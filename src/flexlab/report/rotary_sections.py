@@ -216,8 +216,16 @@ def least_damped(A, B, K) -> tuple[np.ndarray, float]:
     return p[np.lexsort((p.imag, p.real))], float(np.min(zeta))
 
 
-def partial_state_analysis(ctx: ReportContext, *, full: int | None, body: str) -> None:
-    """Full against partial-state feedback, and lab 003's question on its stability."""
+def _figures(numbers) -> str:
+    """``Figure 8`` or ``Figures 6 and 7``."""
+    if isinstance(numbers, (tuple, list)):
+        return "Figures " + " and ".join(str(n) for n in numbers)
+    return f"Figure {numbers}"
+
+
+def partial_state_analysis(ctx: ReportContext, *, full, body: str) -> None:
+    """Full against partial-state feedback (``full``: the figure number, or the numbers of
+    the two figures), and lab 003's question on its stability."""
     r, rep = ctx.results, ctx.report
     f, p, key = r["full_state"], r["partial_state"], "max_abs_deflection_deg"
     K = np.asarray(r["design"]["K"], float)
@@ -229,7 +237,8 @@ def partial_state_analysis(ctx: ReportContext, *, full: int | None, body: str) -
     stable = bool(np.all(pp.real < 0))
     if not (f.get("stop_reason") or p.get("stop_reason")):
         rep.paragraph(
-            f"Partial against full-state feedback (Figure {full}): with the α and α̇ gains set "
+            f"Partial against full-state feedback ({_figures(full)}): with the α and α̇ gains "
+            "set "
             f"to zero, the {body} deflects up to {p[key]:.2f} deg against {f[key]:.2f} deg and "
             f"the servo settles in {p['settling_time_s']:.3f} s against "
             f"{f['settling_time_s']:.3f} s. The controller no longer sees the {body}, so it "

@@ -20,7 +20,8 @@ from flexlab.report.html import Report
 from flexlab.report.text import with_numbers
 from flexlab.runs import Run
 
-__all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "tracking_figures"]
+__all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "settings_table",
+           "tracking_figures"]
 
 
 @dataclass
@@ -80,7 +81,6 @@ class ReportContext:
         file_name = f"fig{number}_{name}"
         drawn = (self.renderer.submit(figure, name=file_name) if self.renderer is not None
                  else render_figure(figure, name=file_name, folder=self.figures_dir))
-        figure.clear()  # drawn: free its artists now (a report holds a dozen figures)
         return self.report.figure(drawn, caption=caption, alt=alt)
 
 
@@ -91,6 +91,24 @@ def rig_note(ctx: ReportContext, units_text: str) -> None:
         f"Rig: {rig.get('kind', 'unknown')}"
         + (f" (seed {rig.get('seed')})" if "seed" in rig else "")
         + f"; sample time {rig.get('sample_time_s', 0) * 1000:.1f} ms. {units_text}")
+
+
+def settings_table(ctx: ReportContext, *, level: int = 2, appendix: bool = False) -> None:
+    """The run's settings beside the workbook's, each deviation marked and explained."""
+    settings = ctx.results.get("settings")
+    if not settings:
+        return
+    rows = [[s["name"], s["value"], s["workbook"], s["source"],
+             ("deviation" + (f": {s['why']}" if s.get("why") else "")) if s["deviation"]
+             else "as the workbook"] for s in settings]
+    ctx.report.heading("Settings and deviations", level, appendix=appendix)
+    deviations = ctx.results.get("deviations", [])
+    ctx.report.paragraph(
+        "Every setting of this run beside the workbook's, with its source. "
+        + (f"This run deviates in {len(deviations)}: {', '.join(deviations)}."
+           if deviations else "This run uses the workbook's settings throughout."))
+    ctx.report.table(["setting", "this run", "workbook", "source", ""], rows,
+                     caption="The run's settings and the workbook's")
 
 
 def parameters_table(ctx: ReportContext, *, heading: str, notes: Sequence[str] = (),

@@ -27,8 +27,8 @@ from typing import Any
 from flexlab.report.html import Report, pass_fail
 from flexlab.report.text import as_number, table_value
 
-__all__ = ["answer", "conclusions_table", "margin_text", "missed_paragraphs", "objectives",
-           "question", "shortfalls", "specifications_list", "steps"]
+__all__ = ["answer", "conclusions_table", "described", "margin_text", "missed_paragraphs",
+           "objectives", "question", "shortfalls", "specifications_list", "steps"]
 
 
 def steps(rep: Report, items: Sequence[str], *, raw: bool = False) -> None:
@@ -89,7 +89,8 @@ def conclusions_table(rep: Report, results: Mapping[str, Any], stages: Mapping[s
     for name, title in stages.items():
         if name not in results:
             continue
-        for v in results[name]["specs"].values():
+        for key, v in results[name]["specs"].items():
+            v = described(key, v)
             rows.append([title, v["label"], f"≤ {v['limit']:g} {v['unit']}",
                          table_value(v["value"]), pass_fail(v["pass"]), margin_text(v)])
     return rep.table(["experiment", "specification", "limit", "value", "verdict",
@@ -97,12 +98,32 @@ def conclusions_table(rep: Report, results: Mapping[str, Any], stages: Mapping[s
                      raw_cells=True)
 
 
+#: Label and unit of a specification recorded by its metric's name only.
+_METRIC_NAMES = {"settling_time_s": ("Settling time", "s"),
+                 "overshoot_percent": ("Percent overshoot", "%"),
+                 "max_abs_deflection_deg": ("Maximum deflection", "deg"),
+                 "max_abs_voltage_V": ("Maximum motor voltage", "V")}
+
+
+def described(key: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+    """``spec`` with a label and a unit (from its metric's name when it has none).
+
+    Examples
+    --------
+    >>> described("max_abs_voltage_V", {"limit": 10, "value": 3.0, "pass": True})["unit"]
+    'V'
+    """
+    label, unit = _METRIC_NAMES.get(key, (key.replace("_", " "), ""))
+    return {"label": label, "unit": unit, **spec}
+
+
 def shortfalls(results: Mapping[str, Any], stages: Mapping[str, str]
                ) -> list[tuple[str, str, str]]:
     """``(stage, stage title, "specification over by ...")`` for each failed specification."""
     out = []
     for name, title in stages.items():
-        for v in results.get(name, {}).get("specs", {}).values():
+        for key, v in results.get(name, {}).get("specs", {}).items():
+            v = described(key, v)
             if not v["pass"]:
                 out.append((name, title, f"{v['label'].lower()} {margin_text(v)}"))
     return out
