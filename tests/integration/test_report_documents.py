@@ -135,3 +135,57 @@ def test_rebuild_from_the_folder_gives_the_same_tables_and_text(lab):
 
     assert text(after) == text(before)
     assert not (out / "report.pdf").exists()  # the old PDF no longer matched: removed
+
+
+def _mark_truth(value, *, inside=False):
+    """Every number under a truth-tagged key replaced by the sentinel."""
+    from flexlab.report.truth import is_truth_key
+
+    if isinstance(value, dict):
+        return {k: _mark_truth(v, inside=inside or is_truth_key(k)) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_mark_truth(v, inside=inside) for v in value]
+    if inside and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return SENTINEL
+    return value
+
+
+def test_hidden_truth_leaves_no_truth_tagged_value_anywhere_in_the_page(lab, tmp_path):
+    """Every truth-tagged number of the results and of the runs' provenance (the twin's
+    parameters, its modes, its true frequencies) set to a sentinel: shown by default where
+    the report prints them, none of them with --hide-truth."""
+    from flexlab.report.lab_report import build_report
+    from flexlab.runs import Run
+
+    _, result, out = lab
+    recorded = _mark_truth(json.loads((out / "results.json").read_text()))
+    runs = {k: Run(r.time, r.signals, _mark_truth(r.meta)) for k, r in result.runs.items()}
+    marked = replace(result, recorded=recorded, runs=runs)
+    hidden = build_report(marked, figures_dir=tmp_path,
+                          options=ReportOptions(hide_truth=True)).to_html()
+    assert not re.search(r"(?<![\d.])9\.87", re.sub(r"<[^>]+>", " ", hidden))
+
+
+def test_the_report_command_rebuilds_the_folder_and_keeps_unchanged_pngs(lab, capsys):
+    """``flexlab report DIR`` twice: the title block from the options, the same tables, the
+    marker's file list up to date, and each figure drawn the same keeps its PNG."""
+    from flexlab.cli import main
+    from flexlab.report.folder_checks import read_marker
+
+    _, _, out = lab
+    capsys.readouterr()
+    assert main(["report", str(out), "--json"]) == 0
+    first = {p.name: p.read_bytes() for p in (out / "figures").glob("*.png")}
+    tables = read_tables((out / "report.html").read_text())
+    capsys.readouterr()
+    assert main(["report", str(out), "--student", "Grace Hopper", "--json"]) == 0
+    paths = json.loads(capsys.readouterr().out)
+    assert paths["report"] == str(out / "report.html")
+    page = (out / "report.html").read_text()
+    assert "<dt>Student</dt><dd>Grace Hopper</dd>" in page
+    assert read_tables(page) == tables
+    assert {p.name: p.read_bytes() for p in (out / "figures").glob("*.png")} == first
+    marker = read_marker(out / ".flexlab-output")
+    figures = sorted(f for f in marker["files"] if f.startswith("figures/"))
+    assert figures == sorted(f"figures/{p.name}" for p in (out / "figures").iterdir())
+    assert "report.html" in marker["files"] and "report.pdf" not in marker["files"]

@@ -286,8 +286,8 @@ def worst_margin(stage: TrackingStage, limits: Mapping[str, float] | None = None
     Examples
     --------
     >>> from flexlab.simulation import simulate
-    >>> stage = simulate("rotary-flexible-link", {"q1": 400, "q2": 700, "q3": 3, "q4": 0.5})
-    >>> round(worst_margin(stage), 3) > 0
+    >>> slow = simulate("rotary-flexible-link", {"q1": 1, "q2": 1, "q3": 1, "q4": 1, "r": 1})
+    >>> worst_margin(slow) < -1  # Q = I, R = 1 never settles: ranked by its remaining error
     True
     """
     limits = limits or {}

@@ -147,8 +147,7 @@ def validation_figure(run: Run, *, title: str, alpha_offset: float = 0.0,
             Trace(t, (run["alpha"] - alpha_offset) * DEG_PER_RAD, "measured (rig)",
                   COLORS["measured"], width=1.1),
             Trace(t, run["alpha_model"] * DEG_PER_RAD, "model", COLORS["model"], model)], []),
-        ("motor voltage Vm (V)", [Trace(t, run["voltage"], "input", COLORS["input"],
-                                           width=1.0)], []),
+        ("Vm (V)", [Trace(t, run["voltage"], "input", COLORS["input"], width=1.0)], []),
     ], title=title, height_ratios=(1.0, 1.0, 0.55))
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from flexlab.report import design_work as dw
 from flexlab.report import equations as eq
 from flexlab.report.sections import ReportContext, tracking_figures
-from flexlab.report.text import as_number, poles_text
+from flexlab.report.text import as_number, fixed, poles_text
 from flexlab.report.text import table_value as _num
 from flexlab.report.workbook import answer, question, specifications_list, steps
 
@@ -88,7 +88,7 @@ def _lqr_simulation(ctx: ReportContext, figure: Callable) -> None:
             "faster and asks for more voltage; raising Q(4,4) (the load cart's speed) damps "
             "the spring and slows the response; raising R(1,1) lowers every gain, slows the "
             "carts and saves voltage. The untuned start barely moves the load cart (ts "
-            f"{_num(d['start']['settling_time_s'])}, final error "
+            f"{fixed(d['start']['settling_time_s'])}, final error "
             f"{abs(as_number(d['start']['steady_state_error_mm'])):.1f} mm).")
     rep.heading("Conclusions", 3)
     s = r["simulation"]
@@ -129,8 +129,9 @@ def _implementation(ctx: ReportContext, figure: Callable) -> None:
                 "back (steps 20-21)."])
     rep.heading("Results", 3)
     nums = tracking_figures(ctx, {"lqr_rig": "Steps 7-10: " + STAGES["lqr_rig"]},
-                            lambda run, title: figure([(title, run, "#1f77b4")], title=title,
-                                                      voltage_limit_V=vlim), _describe)
+                            lambda run, title: figure([("LQR, rig", run, "#1f77b4")],
+                                                      title=title, voltage_limit_V=vlim),
+                            _describe)
     rep.paragraph("The LQI adds the integral of the load cart's error as a fifth state; its "
                   "weight q5 sets Ki (lab step 13's slider, here from the weights):")
     for latex in eq.LQI:

@@ -231,14 +231,27 @@ def designs_table(ctx: ReportContext, *, deflection: str, caption: str) -> int |
                              "meets the specs"], rows, caption=caption, raw_cells=True)
 
 
+def _short(label: str) -> str:
+    """A quantity's symbol for a small panel: ``"dx"`` of ``"spring deflection dx = x_2 -
+    x_c"``, ``"α"`` of ``"link deflection α"``, subscripts as people write them.
+
+    Examples
+    --------
+    >>> _short("spring deflection dx = x_2 - x_c"), _short("load cart x_2")
+    ('dx', 'x₂')
+    """
+    word = label.split("=")[0].split()[-1]
+    return word.replace("x_2", "x₂").replace("x_c", "xc")
+
+
 def signals(ctx: ReportContext) -> list[Signal]:
     """Position, deflection and voltage demand of the lab's tracking setup, for the figures."""
     _, typed = study(ctx)
     setup = typed.start.stage.setup
     specs = ctx.results["simulation"]["specs"]
     pos, defl = setup.position, setup.deflection
-    return [Signal(pos.signal, f"{pos.label} ({pos.unit})", pos.scale),
-            Signal(defl.signal, f"{defl.label.split(' ')[-1]} ({defl.unit})", defl.scale,
+    return [Signal(pos.signal, f"{_short(pos.label)} ({pos.unit})", pos.scale),
+            Signal(defl.signal, f"{_short(defl.label)} ({defl.unit})", defl.scale,
                    specs.get("deflection", {}).get("limit")),
             Signal("voltage_demand", "Vm demand (V)", 1.0,
                    specs.get("voltage", {}).get("limit"))]

@@ -243,21 +243,35 @@ def _fmt(v) -> str:
     return fixed(v, 3)
 
 
-def _conclusions(ctx: ReportContext) -> None:
-    rep, r = ctx.report, ctx.results
-    d = r["design"]
+def _placed(d) -> bool:
+    """Whether the closed-loop poles of a placement are where it asked (to 1e-6)."""
     desired = np.array([complex(a, b) for a, b in d["desired_poles"]])
     placed = np.array([complex(a, b) for a, b in d["closed_loop_poles"]])
-    ok = max(min(abs(p - q) for q in placed) for p in desired) < 1e-6 * max(abs(desired))
+    return max(min(abs(p - q) for q in placed) for p in desired) < 1e-6 * max(abs(desired))
+
+
+def _conclusions(ctx: ReportContext) -> None:
+    rep, r = ctx.report, ctx.results
     rep.heading("Conclusions", 3)
-    items = [f"Step 5 of sec. 3.4.1: the closed-loop poles {'are' if ok else 'are not'} at the "
-             "required locations."]
+    designs = [("the workbook's poles", r["workbook_design"])] if "workbook_design" in r else []
+    designs.append(("this run's poles", r["design"]))
+    items = [f"Step 5 of sec. 3.4.1: with {name} the closed-loop poles "
+             f"{'are' if _placed(d) else 'are not'} at the locations asked for."
+             for name, d in designs]
     for stage, what in (("simulation", "Step 4 of sec. 3.4.2, the simulation"),
                         ("full_state", "Step 8 of sec. 3.4.3, full-state feedback on the rig"),
                         ("partial_state", "Step 7 of sec. 3.4.4, partial-state feedback")):
         failed = [v["label"].lower() for v in r[stage]["specs"].values() if not v["pass"]]
         items.append(f"{what}: " + ("misses " + ", ".join(failed) if failed else
                                     "meets every specification") + ".")
+    wb = r.get("workbook_design", {})
+    for stage, what in (("simulation", "The workbook's poles in simulation"),
+                        ("full_state", "The workbook's poles on the rig")):
+        if stage in wb:
+            failed = [v["label"].lower() for v in wb[stage]["specs"].values()
+                      if not v["pass"]]
+            items.append(f"{what}: " + ("misses " + ", ".join(failed) if failed else
+                                        "meets every specification") + ".")
     steps(rep, items)
 
 

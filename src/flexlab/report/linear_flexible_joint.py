@@ -67,7 +67,8 @@ def free_response_figure(run: Run, ident: dict) -> Figure:
 
 def cart_figure(runs: list[tuple[str, Run, str]], *, title: str, voltage_limit_V: float,
                 setpoint: bool = True) -> Figure:
-    """x_2 (with the setpoint), x_c, dx = x_2 - x_c and V_m, one or more runs overlaid.
+    """x_2 (with the setpoint), x_c, dx = x_2 - x_c and V_m, one or more runs overlaid
+    (the panels' labels short: the caption names them).
 
     Simulations are dashed above the measurements (:func:`overlay_styles`).
     """
@@ -80,8 +81,8 @@ def cart_figure(runs: list[tuple[str, Run, str]], *, title: str, voltage_limit_V
         xc.append(Trace(run.time, run["x_c"] * _MM, label, color, style, 1.0, z))
         dx.append(Trace(run.time, run["dx"] * _MM, label, color, style, 1.0, z))
         vm.append(Trace(run.time, run["voltage"], label, color, style, 1.0, z))
-    return stacked_figure([("load cart x₂ (mm)", x2, []), ("motorized cart xc (mm)", xc, []),
-                           ("dx = x₂ − xc (mm)", dx, []),
+    return stacked_figure([("load cart x₂ (mm)", x2, []), ("cart xc (mm)", xc, []),
+                           ("dx (mm)", dx, []),
                            ("Vm (V)", vm, [voltage_limit_V, -voltage_limit_V])],
                           title=title, height_per_panel=1.8,
                           height_ratios=(1.2, 1.0, 0.8, 0.8), legends="first")

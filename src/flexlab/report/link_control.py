@@ -22,7 +22,7 @@ from flexlab.report.rotary_sections import (
     tracking_results,
 )
 from flexlab.report.sections import ReportContext
-from flexlab.report.text import as_number, poles_text
+from flexlab.report.text import as_number, fixed, poles_text
 from flexlab.report.text import table_value as _num
 from flexlab.report.workbook import answer, question, specifications_list, steps
 
@@ -199,8 +199,8 @@ def _rig_results(ctx: ReportContext) -> dict[str, int]:
         on = r["simulation_design"]["on_the_rig"]
         rep.paragraph(
             "Steps 7-8: the simulation's design on the rig settles in "
-            f"{_num(on['settling_time_s'])} s with {_num(on['overshoot_percent'])} % overshoot "
-            f"and |α|max {_num(on['max_abs_deflection_deg'])} deg; steps 9-11: q3 is tuned "
+            f"{fixed(on['settling_time_s'])} s with {fixed(on['overshoot_percent'])} % overshoot "
+            f"and |α|max {fixed(on['max_abs_deflection_deg'])} deg; steps 9-11: q3 is tuned "
             "again on the rig, trial by trial (the table below), and the chosen weights run "
             f"once more as the full-state stage (Figure {nums['full_state']}).")
         link_tuning_section(ctx, "Re-tuning on the rig (steps 9-11)", level=5)
@@ -238,8 +238,8 @@ def _rig_and_model(ctx: ReportContext, stage: str, title: str) -> int:
     C.2), so that one figure serves both workbooks; section 4.5 refers to it."""
     s = ctx.results[stage]
     sim = ctx.runs.get(f"simulation_from_measured_{stage}", ctx.runs["simulation"])
-    caption = (f"{title} on the rig (solid) and the model simulated from the rig's initial "
-               f"state with the same gain (dashed): "
+    caption = (f"{title}: the rig (solid) and the model simulated from the rig's initial "
+               f"state with the same gain (dashed), "
                + stage_caption(ctx.results["config"]["amplitude_deg"])(s)
                if not s.get("stop_reason") else f"{title}: {s['stop_reason']}")
     n = overlay(ctx, stage, [("simulation", sim, "#2ca02c"),
@@ -293,16 +293,16 @@ def _analysis(ctx: ReportContext, nums: Mapping[str, int]) -> None:
         f"Settling time and overshoot (steps 7, 8 and 11) are measured on every step of the "
         f"square wave against the commanded level, with a {sim['settling_band_percent']:g} % "
         "band, and the worst step counts (Appendix A). Simulated: ts = "
-        f"{_num(sim['settling_time_s'])} s, PO = {_num(sim['overshoot_percent'])} %, |α|max "
-        f"= {_num(sim['max_abs_deflection_deg'])} deg; the same design on the rig: ts = "
-        f"{_num(same['settling_time_s'])} s, PO = {_num(same['overshoot_percent'])} %, "
-        f"|α|max = {_num(same['max_abs_deflection_deg'])} deg. The rig is "
+        f"{fixed(sim['settling_time_s'])} s, PO = {fixed(sim['overshoot_percent'])} %, |α|max "
+        f"= {fixed(sim['max_abs_deflection_deg'])} deg; the same design on the rig: ts = "
+        f"{fixed(same['settling_time_s'])} s, PO = {fixed(same['overshoot_percent'])} %, "
+        f"|α|max = {fixed(same['max_abs_deflection_deg'])} deg. The rig is "
         f"{'slower' if slower else 'no slower'} and swings the link "
         f"{'more' if swings else 'no more'}: its friction is partly Coulomb friction, and its "
         "link has bending modes the model lacks."
-        + (f" With q3 tuned on the rig (step 11): ts = {_num(full['settling_time_s'])} s, PO = "
-           f"{_num(full['overshoot_percent'])} %, |α|max = "
-           f"{_num(full['max_abs_deflection_deg'])} deg (Figure {nums.get('full_state')})."
+        + (f" With q3 tuned on the rig (step 11): ts = {fixed(full['settling_time_s'])} s, PO = "
+           f"{fixed(full['overshoot_percent'])} %, |α|max = "
+           f"{fixed(full['max_abs_deflection_deg'])} deg (Figure {nums.get('full_state')})."
            if same is not full else ""))
     if d is not None:
         start, t = d["start"], d.get("tuning")

@@ -58,15 +58,14 @@ def sweep_figure(run) -> Figure:
     """Setpoint, servo angle, arm deflection and voltage during the sine sweep."""
     t = run.time
     return stacked_figure([
-        ("servo angle θ (deg)", [
+        ("θ (deg)", [
             Trace(t, run["setpoint"] * DEG_PER_RAD, "sweep setpoint", COLORS["setpoint"],
                   (0, (6.0, 2.0, 1.5, 2.0)), 1.0),
             Trace(t, run["theta"] * DEG_PER_RAD, "θ (encoder)", COLORS["measured"], width=1.0)],
          []),
-        ("arm deflection α (deg)", [Trace(t, run["alpha"] * DEG_PER_RAD, "α", COLORS["measured"],
-                                          width=0.9)], []),
-        ("motor voltage Vm (V)", [Trace(t, run["voltage"], "applied", COLORS["input"],
-                                           width=0.8)], []),
+        ("α (deg)", [Trace(t, run["alpha"] * DEG_PER_RAD, "α", COLORS["measured"],
+                           width=0.9)], []),
+        ("Vm (V)", [Trace(t, run["voltage"], "applied", COLORS["input"], width=0.8)], []),
     ], title="Sine sweep of the servo angle and the arm's response", xlabel="time (s)",
         height_ratios=(0.8, 1.0, 0.6))
 
