@@ -26,8 +26,11 @@ def fake_quanser(monkeypatch):
 
     Install a bench with ``fakebench.install(lab=..., seed=..., faults=[...])``.
     """
+    import flexlab.rigs.hil.rig as driver
+
     _forget_fakes()
     monkeypatch.syspath_prepend(str(FAKES))
+    monkeypatch.setattr(driver, "HOST_CLOCK", driver.HOST_CLOCK)  # a bench may replace it
     import fakebench
 
     fakebench.install()

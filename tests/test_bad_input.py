@@ -437,9 +437,12 @@ def test_a_disk_that_fills_during_the_run_keeps_what_was_written(small_disk):
         if rel.endswith(".csv"):
             rows = np.loadtxt(out / rel, delimiter=",", skiprows=1)
             assert rows.shape[0] > 1000
-    saved = json.loads((out / "results.json").read_text())  # written first: the results
-    assert saved["lab"] == CART and "identification" in saved
+    # each stage is written as it ends: the first write that fails ends the run there, and
+    # results.json says what failed and which stages are whole (never a judged result)
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["lab"] == CART and saved["status"] == "failed" and "summary" not in saved
     assert saved["output_failures"][0]["what"].startswith("data/")
+    assert saved["stages_written"] == marker["stages"]
 
 
 def _lock_pid(out: Path):

@@ -35,8 +35,12 @@ _DELIMITERS = (",", ";", "\t")
 def read_csv_table(path: str | Path, *, min_rows: int = 10) -> tuple[list[str], np.ndarray]:
     """The header and the numeric body of a CSV file.
 
-    The first non-blank line is the header (a leading ``#`` is dropped); its
-    separator (comma, semicolon or tab) is the file's.  Blank lines are skipped.
+    The first non-blank line that does not start with ``#`` is the header, and the
+    lines starting with ``#`` before it are comments (flexlab writes the deadline
+    policy of a real rig's run there).  When that line already holds numbers, the
+    last ``#`` line is the header (numpy's ``savetxt`` writes ``# time_s,...``).  The
+    header's separator (comma, semicolon or tab) is the file's.  Blank lines are
+    skipped.
 
     Parameters
     ----------
@@ -59,10 +63,11 @@ def read_csv_table(path: str | Path, *, min_rows: int = 10) -> tuple[list[str], 
     p = Path(path)
     try:
         with open(p, encoding="utf-8-sig") as f:
-            header, delim, line_no = _header(p, f)
+            header, delim, line_no, first = _header(p, f)
+            body = itertools.chain(first, f)
             blocks = []
             while True:
-                lines = list(itertools.islice(f, BLOCK_ROWS))
+                lines = list(itertools.islice(body, BLOCK_ROWS))
                 if not lines:
                     break
                 blocks.append(_parse_block(p, lines, line_no + 1, header, delim))
@@ -76,21 +81,40 @@ def read_csv_table(path: str | Path, *, min_rows: int = 10) -> tuple[list[str], 
     return header, data
 
 
-def _header(p: Path, f) -> tuple[list[str], str, int]:
+def _header(p: Path, f) -> tuple[list[str], str, int, list[str]]:
+    """Header, separator, lines read, and the body's first line if it was read already."""
     line_no = 0
+    comment = None
     for raw in f:
         line_no += 1
-        if raw.strip():
-            break
+        if not raw.strip():
+            continue
+        if raw.lstrip().startswith("#"):
+            comment = raw
+            continue
+        break
     else:
-        raise DataError(f"{p.name} is empty")
-    head = raw.lstrip("#").strip()
+        if comment is None:
+            raise DataError(f"{p.name} is empty")
+        raw = None
+    first: list[str] = []
+    if raw is None or (comment is not None and _cells_are_numbers(raw)):
+        first = [] if raw is None else [raw]  # numbers: the last comment names the columns
+        line_no -= len(first)
+        raw = comment
+    head = raw.lstrip().lstrip("#").strip()
     delim = next((d for d in _DELIMITERS if d in head), ",")
     header = [h.strip() for h in next(csv.reader([head], delimiter=delim))]
     if all(_is_number(h) for h in header):
         raise DataError(f"{p.name} has no header row; the first line must name the columns "
                         "(e.g. time_s,alpha_rad)")
-    return header, delim, line_no
+    return header, delim, line_no, first
+
+
+def _cells_are_numbers(line: str) -> bool:
+    text = line.strip()
+    delim = next((d for d in _DELIMITERS if d in text), ",")
+    return all(_is_number(c) for c in next(csv.reader([text], delimiter=delim)))
 
 
 def _parse_block(p: Path, lines: list[str], first_line: int, header: list[str],

@@ -41,11 +41,18 @@ class RigStop(RigError):
     :func:`flexlab.rigs.loop.run_experiment` ends the run there, keeps the samples
     recorded so far (with ``readings``, the sample that tripped, at 0 V) and sets
     ``meta["stop_reason"]`` from the message, as for a reading beyond a software limit.
+
+    A stop with ``fault=True`` is the bench's own failure (a missed deadline, the
+    watchdog, the board's sample buffer), not an outcome of the experiment: the loop
+    records it as ``meta["rig_fault"]`` and a lab does not go on after it
+    (:class:`flexlab.bench.session.LabBench`).
     """
 
-    def __init__(self, message: str, readings: dict[str, float] | None = None) -> None:
+    def __init__(self, message: str, readings: dict[str, float] | None = None, *,
+                 fault: bool = False) -> None:
         super().__init__(message)
         self.readings = readings
+        self.fault = bool(fault)
 
 
 class OutputError(FlexlabError, OSError):

@@ -6,7 +6,9 @@ Files:
 
 * **CSV** with a header row; each column name carries its unit as a suffix
   (``time_s``, ``theta_rad``, ``alpha_deg``, ``voltage_V``).  Runs are written in
-  radians; files from elsewhere may use degrees, and the suffix says which.
+  radians; files from elsewhere may use degrees, and the suffix says which.  A run
+  of a real rig starts with a comment line, ``# flexlab: deadline policy: ...``
+  (:func:`deadline_note`), which flexlab's readers skip.
 * **QUARC-style MAT** (what the workbooks' Simulink scopes save): ``data_theta``
   with columns time, setpoint, measured; ``data_alpha`` and ``data_vm`` with
   columns time, value.  Angles in these files are in **degrees**, as the scopes
@@ -135,9 +137,15 @@ class Run:
 
     # --- files ----------------------------------------------------------------
     def to_csv(self, path: str | os.PathLike) -> Path:
-        """Write a CSV (header with unit suffixes, radians) atomically."""
+        """Write a CSV (header with unit suffixes, radians) atomically.
+
+        A run of a real rig starts with ``# flexlab: <deadline_note>`` on its own line.
+        """
         names = ["time", *self.signals]
         header = ",".join(column_name(n) for n in names)
+        note = deadline_note(self.meta)
+        if note is not None:
+            header = f"# flexlab: {note}\n{header}"
         data = np.column_stack([self.time, *self.signals.values()]) if self.signals else \
             self.time[:, None]
         return atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=header,
@@ -239,6 +247,9 @@ class Run:
         out["flexlab_units"] = ("time s; lengths mm; voltage V" if cart else
                                 "time s; angles deg; voltage V")
         out["flexlab_columns"] = "; ".join(cols)
+        note = deadline_note(self.meta)
+        if note is not None:
+            out["flexlab_deadline"] = note
         return atomic_write(path, lambda f: savemat(f, out), binary=True)
 
     def quarc_rows(self) -> tuple[list[np.ndarray], list[str]]:
@@ -264,6 +275,33 @@ class Run:
         meta = json.dumps(self.meta, default=json_default)
         return atomic_write(path, lambda f: np.savez(f, time=self.time, meta=np.array(meta),
                                                       **self.signals), binary=True)
+
+
+def deadline_note(meta: Mapping[str, Any]) -> str | None:
+    """The deadline policy a real rig's run was held to, and how late its samples were.
+
+    ``None`` for a run without one (the virtual rig keeps time exactly).  This is the
+    comment line of the run's CSV and the ``flexlab_deadline`` variable of its MAT file.
+
+    Examples
+    --------
+    >>> deadline_note({"rig": {"deadline": {"rule": "stop after 10 late samples in a row",
+    ...     "samples": 2000, "late_samples": 1, "max_lateness_s": 0.0012}}})
+    'deadline policy: stop after 10 late samples in a row; this run: 1 late sample of 2000, \
+the latest 1.20 ms late'
+    >>> deadline_note({"rig": {"kind": "virtual"}}) is None
+    True
+    """
+    rig = meta.get("rig")
+    d = rig.get("deadline") if isinstance(rig, Mapping) else None
+    if not isinstance(d, Mapping) or not d.get("rule"):
+        return None
+    text = f"deadline policy: {d['rule']}"
+    if isinstance(d.get("samples"), int):
+        late = int(d.get("late_samples") or 0)
+        text += (f"; this run: {late} late sample{'' if late == 1 else 's'} of {d['samples']}, "
+                 f"the latest {float(d.get('max_lateness_s') or 0.0) * 1e3:.2f} ms late")
+    return " ".join(text.split())
 
 
 def column_name(signal: str) -> str:

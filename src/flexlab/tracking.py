@@ -203,7 +203,8 @@ def failed_metrics(band: float) -> TrackingMetrics:
 
 
 def run_tracking(name: str, rig: Rig, controller: Controller, setup: TrackingSetup, *,
-                 meta: Mapping[str, Any] | None = None) -> TrackingStage:
+                 meta: Mapping[str, Any] | None = None, bench: Any = None,
+                 step: Any = None) -> TrackingStage:
     """Run ``controller`` on ``rig`` for ``setup`` and check the specifications.
 
     The controller tracks ``setup.setpoint`` (build it with
@@ -211,9 +212,16 @@ def run_tracking(name: str, rig: Rig, controller: Controller, setup: TrackingSet
     demand before the +-limit clip (the ``voltage_demand`` signal), so a design that
     would saturate the amplifier fails the voltage specification.  A run that a
     safety limit stopped fails every specification.
+
+    With ``bench`` (a :class:`~flexlab.bench.session.LabBench`) the stage goes through
+    it: ``step`` asked first, the run handed over as it ends.
     """
-    run = run_experiment(rig, controller, duration_s=setup.duration_s, limits=setup.limits,
-                         meta={"stage": name, **(meta or {})})
+    if bench is not None:
+        run = bench.run(rig, controller, stage=name, duration_s=setup.duration_s, step=step,
+                        limits=setup.limits, meta=meta)
+    else:
+        run = run_experiment(rig, controller, duration_s=setup.duration_s,
+                             limits=setup.limits, meta={"stage": name, **(meta or {})})
     describe = getattr(controller, "describe", None)
     if callable(describe):
         run.meta["controller"] = describe()  # after the run: includes the zeros taken

@@ -14,14 +14,18 @@ flexlab's HIL rig exactly as on a real one.
   moving a cart along a ruler).
 * **Clocks.**  ``"virtual"``: the board's clock and the host's advance together in
   simulated time, as fast as the computer goes, with a small random read latency;
-  ``host_clock`` is the host's time for the driver.  ``"realtime"``: wall-clock time;
-  ``task_read`` sleeps until the sample is due.
+  ``host_clock`` is the host's time for the driver, and a bench made with this clock
+  also makes it the HIL rig's default host clock (``flexlab.rigs.hil.rig.HOST_CLOCK``),
+  so a rig made anywhere (by the command line) measures lateness in the same simulated
+  time.  ``"realtime"``: wall-clock time; ``task_read`` sleeps until the sample is due.
 * **Faults.**  Dicts in ``faults``: ``{"kind": "stall", "at_sample": k, "seconds": s}``
   (the program is held up after reading sample k), ``{"kind": "error", "call": name,
   "at_sample": k, "code": c, "sticky": bool}`` (a HILError from that call; sticky: the
   board is gone for every later call), ``{"kind": "signal", "at_sample": k, "signum":
   n}`` (the process receives a signal), ``{"kind": "fail_writes", "count": n}`` (the
   first n analog writes after the task stops fail; -1: all of them).
+* **The person.**  :class:`SimulatedPerson` does what each prompt asks; :func:`respond`
+  is it as a ``--responder fakebench:respond`` of the command line.
 """
 
 from __future__ import annotations
@@ -218,6 +222,9 @@ class Bench:
         self._epoch = time.perf_counter()
         self._now = 0.0
         self.tasks_started = 0
+        import flexlab.rigs.hil.rig as driver
+
+        driver.HOST_CLOCK = self.host_clock if clock == "virtual" else time.perf_counter
 
     # --- time -----------------------------------------------------------------------
     def now(self) -> float:
@@ -292,6 +299,11 @@ def current() -> Bench:
         raw = os.environ.get("FAKE_QUANSER_BENCH")
         _BENCH = Bench(**json.loads(raw)) if raw else Bench()
     return _BENCH
+
+
+def respond(step) -> Any:
+    """The installed bench's simulated person, as a Prompter responder (``--responder``)."""
+    return current().person(step)
 
 
 def send_signal(signum: int) -> None:

@@ -147,7 +147,8 @@ def test_interrupted_run_writes_nothing(tmp_path, monkeypatch, capsys):
                         lambda self: dataclasses.replace(lab.LAB, procedure=interrupted))
     out = tmp_path / "out"
     assert main(["run", "rotary-flexible-link", "--out", str(out)]) == 130
-    assert "interrupted; motor set to 0 V; no results written" in capsys.readouterr().err
+    assert capsys.readouterr().err.endswith("flexlab: interrupted (Ctrl-C); nothing was "
+                                            "written\n")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -284,7 +284,8 @@ def test_a_failed_write_keeps_what_was_written_and_says_why(tmp_path, monkeypatc
                                      "left on the disk; the 3 files written before are kept")
     assert exc.value.errno == errno.ENOSPC
     assert sorted(p.name for p in (out / "data").iterdir()) == ["first.csv", "first.mat",
-                                                                 "second.csv"]
+                                                                 "runs.json", "second.csv"]
+    assert list(json.loads((out / "data" / "runs.json").read_text())) == ["first"]
     m = marker(out)
     assert m["state"] == "failed" and m["failures"][0]["what"] == "data/second.mat"
     saved = json.loads((out / "results.json").read_text())

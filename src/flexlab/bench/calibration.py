@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from flexlab.bench import steps
-from flexlab.bench.procedures import run_stage
 from flexlab.bench.prompt import Prompter, Step
+from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.errors import DataError, RigError
 from flexlab.params.catalog import FLEXGAGE_BEAM
@@ -83,9 +83,23 @@ class GaugeCalibration:
                         "angle per volt"}
 
 
-def _record(rig, seconds: float, stage: str, out_dir) -> Any:
-    return run_stage(rig, OpenLoop(np.zeros(int(round(seconds / rig.sample_time_s)))),
-                     stage=stage, duration_s=seconds, out_dir=out_dir, experiment="open_loop")
+def _record(rig, seconds: float, stage: str, bench: LabBench) -> Any:
+    return bench.run(rig, OpenLoop(np.zeros(int(round(seconds / rig.sample_time_s)))),
+                     stage=stage, duration_s=seconds, experiment="open_loop")
+
+
+def _bench(prompter: Prompter | None, out_dir, bench: LabBench | None
+           ) -> tuple[LabBench, Prompter]:
+    """The bench the calibration records through, and who is asked (``prompter``, else the
+    bench's)."""
+    if bench is None:
+        bench = (LabBench.writing_to(out_dir, prompter=prompter) if out_dir is not None
+                 else LabBench(prompter=prompter))
+    ask = prompter if prompter is not None else bench.prompter
+    if ask is None:
+        raise RigError("a ruler calibration needs a person at the rig to hold the part and "
+                       "read the ruler; no one can be asked here")
+    return bench, ask
 
 
 def _wiring(rig):
@@ -96,14 +110,18 @@ def _wiring(rig):
     return w
 
 
-def calibrate_load_cart_encoder(rig, *, prompter: Prompter, distance_mm: float = 100.0,
-                                move_s: float = 8.0, out_dir: str | os.PathLike | None = None
+def calibrate_load_cart_encoder(rig, *, prompter: Prompter | None = None,
+                                distance_mm: float = 100.0, move_s: float = 8.0,
+                                out_dir: str | os.PathLike | None = None,
+                                bench: LabBench | None = None
                                 ) -> tuple[EncoderCalibration, Any]:
     """Lab 004's ruler experiment on the load cart; returns the result and the new wiring.
 
     The person holds the load cart at a mark, presses Enter, slides it about
     ``distance_mm`` along the ruler within ``move_s`` seconds and holds it; then types
-    the distance read.
+    the distance read.  The recording is the stage ``ruler_load_cart``, through
+    ``bench`` when given (a lab's bench: its prompter, its files), else asked through
+    ``prompter`` and written into ``out_dir``.
 
     Raises
     ------
@@ -111,13 +129,14 @@ def calibrate_load_cart_encoder(rig, *, prompter: Prompter, distance_mm: float =
         If the cart did not rest at both ends or moved fewer than 100 counts.
     """
     w = _wiring(rig)
+    bench, prompter = _bench(prompter, out_dir, bench)
     enc = w.encoder("x_2")
     start = steps.linear_ruler_start()
     prompter.ask(Step(start.key, f"{start.text}. Then, within {move_s - 2:g} s, push the IP02 "
                       f"cart away from the motor by about {distance_mm:g} mm (the load cart goes "
                       "along on its spring) and hold both there until the recording ends",
                       needs_hand=True, data={"distance_mm": distance_mm}))
-    run = _record(rig, move_s, "ruler_load_cart", out_dir)
+    run = _record(rig, move_s, "ruler_load_cart", bench)
     distance = prompter.ask_number(steps.linear_ruler(distance_mm), unit="mm", low=5.0,
                                    high=500.0)
     counts = np.rint(run["x_2"] / enc.unit_per_count)
@@ -137,22 +156,27 @@ def calibrate_load_cart_encoder(rig, *, prompter: Prompter, distance_mm: float =
     return cal, w.with_encoder("x_2", m_per_count=cal.m_per_count)
 
 
-def calibrate_gauge(rig, *, prompter: Prompter, tip_mm: float = 30.0,
-                    length_m: float | None = None, out_dir: str | os.PathLike | None = None
-                    ) -> tuple[GaugeCalibration, Any]:
-    """The gauge's rad/V with the tip held ``tip_mm`` off straight; returns it and the wiring."""
+def calibrate_gauge(rig, *, prompter: Prompter | None = None, tip_mm: float = 30.0,
+                    length_m: float | None = None, out_dir: str | os.PathLike | None = None,
+                    bench: LabBench | None = None) -> tuple[GaugeCalibration, Any]:
+    """The gauge's rad/V with the tip held ``tip_mm`` off straight; returns it and the wiring.
+
+    The recordings are the stages ``gauge_rest`` and ``gauge_held`` (through ``bench``
+    when given, as for :func:`calibrate_load_cart_encoder`).
+    """
     w = _wiring(rig)
+    bench, prompter = _bench(prompter, out_dir, bench)
     g = w.gauge
     if g is None:
         raise RigError(f"the {w.lab} lab has no strain gauge to calibrate")
     L = float(length_m if length_m is not None else FLEXGAGE_BEAM["Ll"])
     prompter.ask(Step("check.rest", "Gauge calibration: leave the link straight and at rest; "
                       "press Enter to record 1 s", before_run=False))
-    rest = _record(rig, 1.0, "gauge_rest", out_dir)
+    rest = _record(rig, 1.0, "gauge_rest", bench)
     tip = prompter.ask_number(steps.link_gauge_ruler(tip_mm), unit="mm", low=5.0, high=150.0)
     prompter.ask(Step("link.gauge_hold", "Keep holding it there; press Enter to record 1 s",
                       needs_hand=True, before_run=False))
-    held = _record(rig, 1.0, "gauge_held", out_dir)
+    held = _record(rig, 1.0, "gauge_held", bench)
     prompter.ask(Step("check.release", "Let the link go; press Enter", before_run=False))
     # the readings are sign * (V - offset) * rad_per_V: back to volts
     to_V = g.sign * g.rad_per_V

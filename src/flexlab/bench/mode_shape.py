@@ -28,6 +28,7 @@ import numpy as np
 from flexlab.bench import steps
 from flexlab.bench.procedures import run_stage
 from flexlab.bench.prompt import Prompter
+from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.errors import ParameterError
 from flexlab.identify.spectrum import amplitude_spectrum, spectrum_peaks
@@ -147,14 +148,17 @@ def mode_shape_stage(rig, *, mode: int, frequency_rad_s: float, amplitude_V: flo
                      duration_s: float = 20.0, fit_s: float = 3.0,
                      prompter: Prompter | None = None, out_dir: str | os.PathLike | None = None,
                      limits: SafetyLimits | None = None,
-                     beam_values: Mapping[str, float] | None = None
-                     ) -> tuple[MeasuredModeShape, Run]:
+                     beam_values: Mapping[str, float] | None = None,
+                     bench: LabBench | None = None) -> tuple[MeasuredModeShape, Run]:
     """Drive a sine at the measured frequency, record, ask for the nodes seen; the shapes.
 
     The seed's run lasts at least 20 s (``duration_s``); the response is fitted over
     the last ``fit_s`` seconds.  With ``--yes`` the nodes seen are only what a scripted
-    bench's responder answers (none otherwise).
+    bench's responder answers (none otherwise).  The run is the stage
+    ``mode_shape_<mode>``, through ``bench`` when given (then its prompter is asked).
     """
+    if bench is not None:
+        prompter = bench.prompter
     dt = rig.sample_time_s
     u = amplitude_V * np.sin(frequency_rad_s * sample_times(duration_s, dt))
     f_Hz = frequency_rad_s / (2 * math.pi)
@@ -163,7 +167,8 @@ def mode_shape_stage(rig, *, mode: int, frequency_rad_s: float, amplitude_V: flo
                                            f"{f_Hz:.2f} Hz; watch the link for the points that "
                                            "stand still", duration_s=duration_s),
                     prompter=prompter, out_dir=out_dir, experiment="open_loop", limits=limits,
-                    meta={"drive_frequency_rad_s": frequency_rad_s, "amplitude_V": amplitude_V})
+                    meta={"drive_frequency_rad_s": frequency_rad_s, "amplitude_V": amplitude_V},
+                    bench=bench)
     seen: tuple[float, ...] = ()
     if prompter is not None:  # with --yes only a scripted bench can answer
         seen = parse_nodes(prompter.ask_text(steps.mode_nodes(mode, f_Hz)))

@@ -19,51 +19,22 @@ step and the experiment options the twins simulate and a real rig records.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flexlab.bench import steps
 from flexlab.bench.prompt import Prompter, Step
+from flexlab.bench.session import LabBench, write_stage
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.rigs.base import Rig
-from flexlab.rigs.loop import (
-    Controller,
-    ExperimentFailed,
-    ExperimentInterrupted,
-    SafetyLimits,
-    run_experiment,
-)
-from flexlab.rigs.sink import StreamSink
+from flexlab.rigs.loop import Controller, SafetyLimits
 from flexlab.runs import Run
 
 __all__ = ["joint_sweep_stage", "link_free_oscillation_stage", "linear_disturbance_stage",
            "linear_free_response_stage", "run_stage", "write_stage"]
-
-
-def write_stage(run: Run, out_dir: str | os.PathLike, stage: str, *,
-                partial: bool = False) -> dict[str, Path]:
-    """Write a stage's run as ``<stage>.csv`` and ``.mat`` (or ``<stage>.partial.csv``).
-
-    Returns
-    -------
-    dict
-        The files written, by kind.
-    """
-    folder = Path(out_dir)
-    if partial:
-        paths = {"csv": run.to_csv(folder / f"{stage}.partial.csv")}
-        status = folder / f"{stage}.partial.json"
-        status.write_text(json.dumps({k: run.meta.get(k) for k in
-                                      ("stage", "experiment", "stop_reason", "sample_time_s")},
-                                     default=str, indent=1))
-        paths["json"] = status
-        return paths
-    return {"csv": run.to_csv(folder / f"{stage}.csv"), "mat": run.to_mat(folder / f"{stage}.mat")}
 
 
 def run_stage(rig: Rig, controller: Controller, *, stage: str, duration_s: float,
@@ -71,7 +42,7 @@ def run_stage(rig: Rig, controller: Controller, *, stage: str, duration_s: float
               out_dir: str | os.PathLike | None = None, experiment: str = "closed_loop",
               limits: SafetyLimits | None = None,
               prepare_options: Mapping[str, Any] | None = None,
-              meta: Mapping[str, Any] | None = None) -> Run:
+              meta: Mapping[str, Any] | None = None, bench: LabBench | None = None) -> Run:
     """Ask, run (streaming to disk), and write one stage (see the module doc).
 
     Parameters
@@ -86,34 +57,21 @@ def run_stage(rig: Rig, controller: Controller, *, stage: str, duration_s: float
         Who is asked.
     out_dir : path-like, optional
         Where the stream and the stage's files go (nothing is written without it).
+    bench : LabBench, optional
+        Run the stage through this bench instead (its prompter and its files; then
+        ``prompter`` and ``out_dir`` are not used).
 
     Raises
     ------
     ExperimentInterrupted, ExperimentFailed
         After the partial run was written (``<stage>.partial.csv``).
     """
-    if step is not None and prompter is not None:
-        prompter.ask(step)
-    sink = None
-    if out_dir is not None:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-        sink = StreamSink(Path(out_dir) / f"{stage}.stream.csv")
-    info = {"stage": stage, **(meta or {})}
-    if prompter is not None and prompter.log:
-        info["asked"] = prompter.log[-1]
-    try:
-        run = run_experiment(rig, controller, duration_s=duration_s, experiment=experiment,
-                             limits=limits, prepare_options=prepare_options, meta=info,
-                             sink=sink)
-    except (ExperimentInterrupted, ExperimentFailed) as exc:
-        if out_dir is not None:
-            write_stage(exc.run, out_dir, stage, partial=True)
-        raise
-    if out_dir is not None:
-        run.meta["files"] = {k: str(v) for k, v in write_stage(run, out_dir, stage).items()}
-        if sink is not None and "stream_error" not in run.meta:
-            sink.discard()
-    return run
+    if bench is None:
+        bench = (LabBench.writing_to(out_dir, prompter=prompter) if out_dir is not None
+                 else LabBench(prompter=prompter))
+    return bench.run(rig, controller, stage=stage, duration_s=duration_s, step=step,
+                     experiment=experiment, limits=limits, prepare_options=prepare_options,
+                     meta=meta)
 
 
 def _zeros(rig: Rig, duration_s: float) -> OpenLoop:

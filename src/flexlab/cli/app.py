@@ -7,14 +7,14 @@ import sys
 from collections.abc import Sequence
 
 from flexlab import __version__
-from flexlab.cli import design, export, identify, info, run, studio, tune, vibration
+from flexlab.cli import design, export, identify, info, rig, run, studio, tune, vibration
 from flexlab.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, join_number_lists
 from flexlab.errors import FlexlabError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
 
 #: The command families, in the order ``flexlab --help`` lists them.
-FAMILIES = (info, design, identify, vibration, run, tune, export, studio)
+FAMILIES = (info, design, identify, vibration, run, rig, tune, export, studio)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,9 +48,11 @@ def _main(argv: Sequence[str] | None) -> int:
     except FlexlabError as exc:
         print(f"flexlab: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("flexlab: interrupted; motor set to 0 V; no results written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # the commands that write say themselves what they kept
+        from flexlab.rigs.interrupts import interruption
+
+        print(f"flexlab: {interruption(exc)}", file=sys.stderr)
+        return getattr(exc, "exit_code", EXIT_INTERRUPTED)
 
 
 if __name__ == "__main__":  # pragma: no cover

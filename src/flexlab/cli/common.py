@@ -162,3 +162,74 @@ def plot_path(text: str) -> Path:
 
 #: The figure formats ``--plot`` writes (by the file's extension).
 PLOT_FORMATS = ("png", "svg", "pdf")
+
+
+# --- a real bench: a scripted bench's responders, and what a cut run kept ----------------------
+def add_bench_options(sp: argparse.ArgumentParser, *, what: str) -> None:
+    """``--yes`` and ``--responder`` (the person at a real bench, or a script of one)."""
+    sp.add_argument("--yes", action="store_true", help="answer the prompts by themselves (an "
+                    f"unattended {what}: a scripted bench); without it standard input must be "
+                    "a terminal, where a person presses Enter before each stage")
+    sp.add_argument("--responder", action="append", default=[], metavar="MODULE:FUNCTION",
+                    help="a scripted bench's hook, called with every step a person is asked "
+                    "(flexlab.bench.prompt.Step: key, text, data); it may act on the bench "
+                    "and return a measured value (repeatable)")
+
+
+def load_responders(specs: Sequence[str]) -> list:
+    """The callables named ``MODULE:FUNCTION`` (``--responder``), imported now.
+
+    Raises
+    ------
+    SpecificationError
+        For a malformed name, a module that does not import or a name that is not a
+        callable in it (one line each).
+    """
+    import importlib
+
+    out = []
+    for spec in specs:
+        module, sep, name = spec.partition(":")
+        if not (sep and module and name):
+            raise SpecificationError(f"--responder {spec}: give MODULE:FUNCTION, e.g. "
+                                     "mybench:respond")
+        try:
+            found = importlib.import_module(module)
+        except Exception as exc:  # anything the module raises while importing
+            raise SpecificationError(f"--responder {spec}: cannot import {module}: "
+                                     f"{type(exc).__name__}: {exc}") from None
+        fn = getattr(found, name, None)
+        if not callable(fn):
+            raise SpecificationError(f"--responder {spec}: {module} has no callable {name!r}")
+        out.append(fn)
+    return out
+
+
+def kept_in(folder) -> str:
+    """What an output folder holds after a run that did not finish, for the one-line message.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from flexlab.report.outputs import OutputFolder
+    >>> from flexlab.runs import Run
+    >>> folder = OutputFolder(pathlib.Path(tempfile.mkdtemp()) / "out", notify=print)
+    >>> with folder:
+    ...     _ = folder.stage_written("free_oscillation", Run(np.arange(20) * 1e-3,
+    ...                                                      {"theta": np.zeros(20)}))
+    >>> kept_in(folder).split(" in ")[0]
+    'kept 1 stage (free_oscillation)'
+    >>> kept_in(OutputFolder(pathlib.Path(tempfile.mkdtemp()) / "none"))
+    'nothing was written'
+    """
+    stages, cut = folder.stages, folder.stage_cut
+    if not stages and cut is None:
+        return "nothing was written"
+    what = []
+    if stages:
+        what.append(f"{len(stages)} stage{'' if len(stages) == 1 else 's'} "
+                    f"({', '.join(stages)})")
+    if cut is not None:
+        what.append(f"the {cut['samples']} samples of the stage {cut['stage']!r} cut at "
+                    f"{cut['recorded_s']:.3f} s ({cut['files'][0]})")
+    return f"kept {' and '.join(what)} in {folder.given}, with a results.json that says so"

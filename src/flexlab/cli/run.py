@@ -1,12 +1,32 @@
-"""``flexlab run LAB``: a whole lab, written to an output folder."""
+"""``flexlab run LAB``: a whole lab, written to an output folder as it is measured.
+
+On a real rig (``--rig quanser [--wiring FILE] [--yes]``) everything that can be
+refused is refused before the first experiment (the SDK, the wiring file, a standard
+input no one can answer at); the person is asked before every stage that moves the
+motor or needs a hand; each stage's data are written when it ends and streamed to
+``data/`` while it runs.  A run cut short by Ctrl-C, SIGTERM or SIGHUP (exit 130, 143,
+129), by a rig failure or a missed deadline (one line, exit 2) leaves the stages that
+ended, the samples of the stage that was cut and a ``results.json`` that names it.
+"""
 
 from __future__ import annotations
 
 import sys
 from typing import Any
 
-from flexlab.cli.common import add_common, emit, load_lab, parse_numbers, parse_poles
-from flexlab.errors import DesignError, SpecificationError
+from flexlab.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    add_bench_options,
+    add_common,
+    emit,
+    kept_in,
+    load_lab,
+    load_responders,
+    parse_numbers,
+    parse_poles,
+)
+from flexlab.errors import DesignError, FlexlabError, SpecificationError
 
 #: Design options of ``run`` -> the configuration field each sets and its parser.
 _DESIGN_OPTIONS = (
@@ -64,6 +84,28 @@ def _lab_id(args) -> str:
     return lab
 
 
+def _real_rig(args, lab):
+    """``(rig_factory, prompter)`` for ``--rig quanser``; ``(None, None)`` for the twin.
+
+    The options that only a real bench has are refused on the virtual rig, and on a real
+    one the prompter (a terminal, or ``--yes``), the SDK and the wiring file are checked
+    here, before any experiment.
+    """
+    if args.rig != "quanser":
+        for flag, given in (("--wiring", args.wiring is not None), ("--yes", args.yes),
+                            ("--responder", bool(args.responder))):
+            if given:
+                raise SpecificationError(f"{flag} is for a real bench (--rig quanser); the "
+                                         "virtual rig needs no wiring and asks nobody")
+        return None, None
+    from flexlab.bench.prompt import Prompter
+    from flexlab.rigs.hil.board import import_hardware
+
+    import_hardware()  # the SDK first: without it nothing else matters
+    prompter = Prompter(yes=args.yes, responders=load_responders(args.responder))
+    return lab.real_rig_factory(args.wiring, prompter=prompter), prompter
+
+
 def cmd_run(args) -> int:
     """Do the whole lab and write results.json, report.html, figures and data."""
     from flexlab.params import parse_assignments
@@ -85,22 +127,57 @@ def cmd_run(args) -> int:
         options["settling_band"] = args.band / 100.0
     config = lab.make_config(**options)
     lab.check_config(config)  # weights and options, before any experiment
-    rig_factory = lab.real_rig_factory() if args.rig == "quanser" else None
+    rig_factory, prompter = _real_rig(args, lab)
     quiet = args.json
 
     def progress(msg: str) -> None:
         if not quiet:
             print(f"  - {msg}", file=sys.stderr)
 
-    with folder:  # locked for this run; a failure is recorded there, the data kept
-        result = lab.run(config, rig_factory=rig_factory, progress=progress)
-        paths = folder.write_lab_result(result)
+    try:
+        result, paths = _run_into(folder, lab, config, rig_factory, prompter, progress)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: the folder says what is kept
+        from flexlab.rigs.interrupts import interruption
+
+        motor = "; motor at 0 V" if args.rig == "quanser" else ""
+        cut = folder.stage_cut
+        during = f" during the stage {cut['stage']!r}" if cut else ""
+        print(f"flexlab: {interruption(exc)}{during}{motor}; {kept_in(folder)}",
+              file=sys.stderr)
+        return getattr(exc, "exit_code", EXIT_INTERRUPTED)
+    except FlexlabError as exc:  # a rig failure or a refused write after work was done
+        if not folder.stages and folder.stage_cut is None:
+            raise
+        cut = folder.stage_cut
+        during = (f" (during the stage {cut['stage']!r})" if cut and cut["stage"] not in str(exc)
+                  else "")
+        print(f"flexlab: error: {exc}{during}; {kept_in(folder)}", file=sys.stderr)
+        return EXIT_USAGE
     r = result.results
     lines = [f"{lab.title} lab on the {r['rig'].get('kind', '?')} rig (seed {args.seed})",
              *lab.summary_lines(r), f"wrote {paths['report']}"]
     emit(args, {"out": str(args.out), **{k: str(v) for k, v in paths.items()}, **r},
          "\n".join(lines))
     return 0
+
+
+def _run_into(folder, lab, config, rig_factory, prompter, progress):
+    """The lab through a bench that writes each stage into ``folder`` as it ends.
+
+    Stop signals raise between the experiments too (inside one, the loop reads them
+    every sample), and one seen anywhere (even where an exception is swallowed) ends
+    the run before its results are judged.
+    """
+    from flexlab.bench.session import LabBench
+    from flexlab.rigs.interrupts import Interrupted, stop_signals
+
+    with stop_signals(mode="raise") as stop, folder:  # locked; a failure is recorded there
+        bench = LabBench(prompter=prompter, on_stage=folder.stage_written,
+                         on_partial=folder.partial_written, stream=folder.stream_file)
+        result = lab.run(config, rig_factory=rig_factory, progress=progress, bench=bench)
+        if stop:
+            raise Interrupted(stop.signum)
+        return result, folder.write_lab_result(result)
 
 
 def add_parsers(sub) -> None:
@@ -113,7 +190,11 @@ def add_parsers(sub) -> None:
     sp.add_argument("--out", default="flexlab-out", help="output folder (default flexlab-out)")
     sp.add_argument("--seed", type=int, default=0, help="seed of the virtual rig (default 0)")
     sp.add_argument("--rig", choices=("virtual", "quanser"), default="virtual",
-                    help="virtual twin (default) or a real Quanser rig through the HIL API")
+                    help="virtual twin (default) or a real Quanser rig through the HIL API "
+                    "(docs/hardware.md)")
+    sp.add_argument("--wiring", metavar="FILE", help="the real bench's wiring file (write one "
+                    "with 'flexlab rig init'; default: the lab's default wiring); --rig quanser")
+    add_bench_options(sp, what="run (--rig quanser)")
     sp.add_argument("--q", help="LQR weights q1,q2,q3,q4 instead of the lab's default (LQR "
                     "labs)")
     sp.add_argument("--r", help="LQR input weight R instead of the lab's default")

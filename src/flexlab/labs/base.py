@@ -14,7 +14,9 @@ The pieces:
   ``overrides``); each lab extends it with its own keyword-only fields;
 * :class:`LabResult` -- what a procedure returns: typed parts kept until they are
   written (:meth:`LabResult.to_dict`, then :func:`flexlab.jsonio.json_ready` once);
-* :class:`OscillatingBody` -- what oscillates in a lab's identification experiment.
+* :class:`OscillatingBody` -- what oscillates in a lab's identification experiment;
+* :func:`quanser_rig_factory` -- the ``real_rig_factory`` of a lab whose bench is a
+  Quanser HIL board (:mod:`flexlab.rigs.hil`, one driver for every lab).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from flexlab.rigs.base import Rig
 from flexlab.runs import Run
 from flexlab.tracking import TrackingStage
 
-__all__ = ["Lab", "LabConfig", "LabResult", "OscillatingBody"]
+__all__ = ["Lab", "LabConfig", "LabResult", "OscillatingBody", "quanser_rig_factory"]
 
 
 @dataclass(frozen=True)
@@ -122,10 +124,16 @@ class Lab:
     make_virtual_rig : callable
         ``(seed, sample_time_s=1e-3, *, true_parameters=None) -> Rig``: the digital twin.
     real_rig_factory : callable
-        ``() -> (() -> Rig)``: the real rig's factory, after checking the SDK is there
-        (raises a one-line error when it is not, or when the lab has no real rig yet).
+        ``(wiring=None, *, prompter=None) -> (() -> Rig)``: the real rig's factory, after
+        checking the SDK is there and reading the wiring file (default: the lab's
+        default wiring); the rig asks ``prompter`` before every experiment.  Raises a
+        one-line error for a missing SDK or a bad wiring file, before any experiment.
     procedure : callable
-        ``(config=, rig_factory=, progress=) -> LabResult``: the whole lab.
+        ``(config=, rig_factory=, progress=, bench=) -> LabResult``: the whole lab.  Every
+        experiment on the rig goes through ``bench`` (a
+        :class:`~flexlab.bench.session.LabBench`: the person asked before each stage that
+        moves the motor or needs a hand, each stage handed over as it ends, the samples
+        streamed on a real clock); ``None`` asks nothing and writes nothing.
     check_config : callable
         ``(config) -> None``: refuses bad options before any experiment runs.
     summary_lines : callable
@@ -172,7 +180,7 @@ class Lab:
     linear_model: Callable[[Mapping[str, float]], LinearModel]
     oscillating_body: Callable[[Mapping[str, float]], OscillatingBody]
     make_virtual_rig: Callable[..., Rig]
-    real_rig_factory: Callable[[], Callable[[], Rig]]
+    real_rig_factory: Callable[..., Callable[[], Rig]]
     procedure: Callable[..., LabResult]
     check_config: Callable[[Any], None]
     summary_lines: Callable[[Mapping[str, Any]], list[str]]
@@ -213,9 +221,53 @@ class Lab:
 
     def run(self, config: LabConfig | None = None, *,
             rig_factory: Callable[[], Rig] | None = None,
-            progress: Callable[[str], None] | None = None) -> LabResult:
-        """Do the whole lab (see :attr:`procedure`)."""
-        return self.procedure(config=config, rig_factory=rig_factory, progress=progress)
+            progress: Callable[[str], None] | None = None, bench: Any = None) -> LabResult:
+        """Do the whole lab (see :attr:`procedure`).
+
+        Parameters
+        ----------
+        config : LabConfig, optional
+            The lab's options (default: the workbook's).
+        rig_factory : callable, optional
+            ``() -> Rig`` (default: the virtual twin of ``config.seed``), e.g.
+            :attr:`real_rig_factory`'s.
+        progress : callable, optional
+            Called with a short message before each stage.
+        bench : LabBench, optional
+            The person and the disk (:class:`flexlab.bench.session.LabBench`).
+        """
+        return self.procedure(config=config, rig_factory=rig_factory, progress=progress,
+                              bench=bench)
+
+
+def quanser_rig_factory(lab_id: str) -> Callable[..., Callable[[], Rig]]:
+    """The ``real_rig_factory`` of a lab whose bench is a Quanser HIL board.
+
+    Parameters
+    ----------
+    lab_id : str
+        The lab (its default wiring and soft limits, :mod:`flexlab.rigs.hil.wiring`).
+
+    Returns
+    -------
+    callable
+        ``(wiring=None, *, prompter=None) -> (() -> HILRig)``: see
+        :func:`flexlab.rigs.hil.hil_rig_factory`.
+
+    Examples
+    --------
+    >>> factory = quanser_rig_factory("rotary-flexible-joint")
+    >>> factory.__name__
+    'real_rig_factory'
+    """
+
+    def real_rig_factory(wiring=None, *, prompter=None) -> Callable[[], Rig]:
+        """The HIL rig of the lab (SDK imported, wiring read and checked, now)."""
+        from flexlab.rigs.hil import hil_rig_factory
+
+        return hil_rig_factory(lab_id, wiring, prompter=prompter)
+
+    return real_rig_factory
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,5 +1,9 @@
 """The Linear Flexible Joint lab (lab 004: IP02 cart + LFJC-E load cart) as one procedure.
 
+0. on a real rig, the load cart's encoder gain with a ruler (lab 004 in-lab step 2:
+   ``K_EC_LFJC``), both carts slid together a measured distance
+   (:func:`flexlab.bench.calibration.calibrate_load_cart_encoder`), used for the rest of
+   the lab;
 1. free response with the motorized cart clamped and the load cart released from a
    compressed spring; ``Ks`` and ``Beq2`` from the first two positive peaks and the
    period (assignment 3, in-lab sec. 7.2);
@@ -24,14 +28,16 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.specs import Spec
+from flexlab.bench import steps
+from flexlab.bench.session import LabBench
 from flexlab.control.integral import INTEGRATORS, IntegralStateFeedback
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.design.lqi import lqi
 from flexlab.design.lqr import diagonal_weights, lqr
-from flexlab.errors import DesignError, RigError
+from flexlab.errors import DataError, DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.params.core import ParameterSet
@@ -39,7 +45,7 @@ from flexlab.params.ip02 import IP02_IO, linear_flexible_joint_nominal
 from flexlab.plants import linear_flexible_joint as plant
 from flexlab.report.text import fixed, stage_line
 from flexlab.rigs.base import Rig
-from flexlab.rigs.loop import SafetyLimits, run_experiment
+from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import SquareWave
@@ -242,10 +248,8 @@ def check_config(config: LinearFlexibleJointConfig) -> None:
         raise DesignError(f"integrator options: {exc}") from None
 
 
-def real_rig_factory() -> Callable[[], Rig]:
-    """A real IP02 + LFJC-E through the HIL API is not implemented yet."""
-    raise RigError("no HIL driver for the IP02 + LFJC-E yet: run this lab on the virtual rig "
-                   "(--rig virtual), or record the free response and use 'flexlab identify'")
+#: The lab's Quanser HIL rig: ``(wiring=None, *, prompter=None) -> (() -> HILRig)``.
+real_rig_factory = quanser_rig_factory(info_of(__name__)["id"])
 
 
 def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
@@ -311,13 +315,20 @@ def default_design(params: ParameterSet) -> LabDesign:
 
 
 def run_cart_tracking(name: str, rig: Rig, gain, config: LinearFlexibleJointConfig, *,
-                      integral_gain: float = 0.0) -> TrackingStage:
-    """Track the square wave with the load cart (LQR, or LQI with ``integral_gain``)."""
+                      integral_gain: float = 0.0, bench: LabBench | None = None
+                      ) -> TrackingStage:
+    """Track the square wave with the load cart (LQR, or LQI with ``integral_gain``).
+
+    With ``bench`` the stage goes through it (the person warned that the carts move).
+    """
     setup = config.tracking_setup()
     dt = rig.sample_time_s
     controller = feedback(gain, config, sample_time_s=dt, max_voltage_V=rig.max_voltage_V,
                           setpoint=setup.setpoint_samples(dt), integral_gain=integral_gain)
-    return run_tracking(name, rig, controller, setup)
+    step = steps.motor_stage(LAB.id, f"{'LQI' if integral_gain else 'LQR'}: the load cart "
+                             f"tracks a square wave of +-{config.amplitude_mm:g} mm",
+                             duration_s=setup.duration_s)
+    return run_tracking(name, rig, controller, setup, bench=bench, step=step)
 
 
 def simulate_design(params: Mapping[str, float], gain, *,
@@ -375,8 +386,14 @@ class DisturbanceResult:
 
 
 def run_disturbance(name: str, rig: Rig, gain, config: LinearFlexibleJointConfig, *,
-                    integral_gain: float = 0.0) -> DisturbanceResult:
-    """Zero setpoint, a force pulse on the load cart; peak, recovery and voltage."""
+                    integral_gain: float = 0.0, bench: LabBench | None = None
+                    ) -> DisturbanceResult:
+    """Zero setpoint, a force pulse on the load cart; peak, recovery and voltage.
+
+    On a real rig the pulse is the person's finger (lab 004 in-lab step 21): the bench
+    asks for it.
+    """
+    bench = bench if bench is not None else LabBench()
     dt = rig.sample_time_s
     n = int(round(config.disturbance_duration_s / dt))
     start = 0.5
@@ -384,11 +401,13 @@ def run_disturbance(name: str, rig: Rig, gain, config: LinearFlexibleJointConfig
                           setpoint=np.zeros(n), integral_gain=integral_gain)
     options = {"disturbance_N": config.disturbance_N, "disturbance_start_s": start,
                "disturbance_width_s": config.disturbance_width_s}
-    run = run_experiment(rig, controller, duration_s=config.disturbance_duration_s,
-                         limits=SafetyLimits({"x_c": X_C_LIMIT_M}), prepare_options=options,
-                         meta={"stage": name})
+    run = bench.run(rig, controller, stage=name, duration_s=config.disturbance_duration_s,
+                    step=steps.linear_disturbance(config.disturbance_N, start,
+                                                  config.disturbance_width_s),
+                    limits=SafetyLimits({"x_c": X_C_LIMIT_M}), prepare_options=options,
+                    keep=False)
     run.meta["controller"] = controller.describe()
-    run = run.with_signals(dx=run["x_2"] - run["x_c"])
+    run = bench.keep(name, run.with_signals(dx=run["x_2"] - run["x_c"]))
     return DisturbanceResult(run, config.disturbance_N, start, config.disturbance_width_s)
 
 
@@ -416,15 +435,16 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def _identify(rig: Rig, config: LinearFlexibleJointConfig, base_params: ParameterSet
-              ) -> IdentificationPart:
+def _identify(rig: Rig, config: LinearFlexibleJointConfig, base_params: ParameterSet,
+              bench: LabBench) -> IdentificationPart:
     """The clamped free response and ``Identify(p1, p2, Period)`` (assignment 3)."""
     dt = rig.sample_time_s
     n_free = int(round(config.free_oscillation_s / dt))
-    free = run_experiment(rig, OpenLoop(np.zeros(n_free)), duration_s=config.free_oscillation_s,
-                          experiment="free_oscillation",
-                          prepare_options={"initial_x2_m": -config.compression_mm / 1e3},
-                          meta={"stage": "free_oscillation"})
+    free = bench.run(rig, OpenLoop(np.zeros(n_free)), stage="free_oscillation",
+                     duration_s=config.free_oscillation_s,
+                     step=steps.linear_free_response(config.compression_mm),
+                     experiment="free_oscillation",
+                     prepare_options={"initial_x2_m": -config.compression_mm / 1e3})
     found = identify_free_oscillation(free.time, free["x_2"], inertia=base_params.Mc2,
                                       n_peaks=2, kind="translational", name="x_2")
     p1, p2 = (float(v) - found.offset for v in found.peak_values)
@@ -437,20 +457,49 @@ def _identify(rig: Rig, config: LinearFlexibleJointConfig, base_params: Paramete
                               kind="translational", details=details)
 
 
+def _calibrate_encoder(rig: Rig, bench: LabBench) -> dict[str, Any] | None:
+    """On a real rig with a person: the load cart's encoder gain from a ruler, used from now
+    on (the rig recalibrated); what was measured, or why the wiring's gain stays."""
+    if not hasattr(rig, "recalibrate"):
+        return None  # the virtual rig's sensors are exact
+    if not bench.has_person:
+        return {"calibrated": False, "um_per_count": rig.wiring.encoder("x_2").m_per_count * 1e6,
+                "reason": "no one to hold the carts and read the ruler: the wiring's gain used"}
+    from flexlab.bench.calibration import calibrate_load_cart_encoder
+
+    try:
+        cal, wiring = calibrate_load_cart_encoder(rig, bench=bench)
+    except DataError as exc:  # a slip of the hand must not end the lab: say so
+        return {"calibrated": False, "um_per_count": rig.wiring.encoder("x_2").m_per_count * 1e6,
+                "reason": f"{exc}; the wiring's gain used"}
+    rig.recalibrate(wiring)
+    return {"calibrated": True, **cal.to_dict()}
+
+
 def run_lab(*, config: LinearFlexibleJointConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
-            progress: Callable[[str], None] | None = None) -> LabResult:
-    """Do the whole lab and return the results (see the module doc for the stages)."""
+            progress: Callable[[str], None] | None = None,
+            bench: LabBench | None = None) -> LabResult:
+    """Do the whole lab and return the results (see the module doc for the stages).
+
+    ``bench`` (:class:`flexlab.bench.session.LabBench`) is the person asked before each
+    stage on the rig and where each stage goes as it ends (default: nobody, nowhere).
+    """
     config = config or LinearFlexibleJointConfig()
     check_config(config)
     say = progress or (lambda msg: None)
+    bench = bench if bench is not None else LabBench()
     rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
     dt = rig.sample_time_s
     base_params = LAB.parameters(config.overrides)
     runs: dict[str, Run] = {}
 
+    if hasattr(rig, "recalibrate"):
+        say("load-cart encoder gain: both carts slid together along a ruler")
+    encoder = _calibrate_encoder(rig, bench)
+
     say("free response: motorized cart clamped, load cart released from a compressed spring")
-    ident = _identify(rig, config, base_params)
+    ident = _identify(rig, config, base_params, bench)
     runs["free_oscillation"] = ident.run
     identified = {k: v for k, v in (("Ks", ident.result.stiffness), ("Beq2", ident.result.damping))
                   if ident.used_in_model[k]}
@@ -469,21 +518,23 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
         return LinearModelRig(model, lab=LAB.id, sample_time_s=dt)
 
     stages = {"simulation": run_cart_tracking("simulation", sim_rig(), design.gain, config)}
+    bench.keep("simulation", stages["simulation"].run)
     say("LQR on the rig")
-    stages["lqr_rig"] = run_cart_tracking("lqr_rig", rig, design.gain, config)
+    stages["lqr_rig"] = run_cart_tracking("lqr_rig", rig, design.gain, config, bench=bench)
     say("LQI design, simulation and rig")
     integral = lqi(model, Q=np.diag(q5), R=r5, output="x_2")
     stages["lqi_simulation"] = run_cart_tracking("lqi_simulation", sim_rig(), integral.gain,
                                                  config, integral_gain=integral.Ki)
+    bench.keep("lqi_simulation", stages["lqi_simulation"].run)
     stages["lqi_rig"] = run_cart_tracking("lqi_rig", rig, integral.gain, config,
-                                          integral_gain=integral.Ki)
+                                          integral_gain=integral.Ki, bench=bench)
     runs.update({name: stage.run for name, stage in stages.items()})
 
     say("disturbance rejection: a force pulse on the load cart")
     disturbance = {}
     for name, gain, ki in (("lqr", design.gain, 0.0), ("lqi", integral.gain, integral.Ki)):
         disturbance[name] = run_disturbance(f"disturbance_{name}", rig, gain, config,
-                                            integral_gain=ki)
+                                            integral_gain=ki, bench=bench)
         runs[f"disturbance_{name}"] = disturbance[name].run
 
     model_details = {**plant.analysis(model), "force_per_volt_N_per_V": plant.force_gain(params),
@@ -493,6 +544,8 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
              "design": DesignPart(design, LQR_LAW), "lqi_design": DesignPart(integral, LQI_LAW,
                                                                              lqi_details),
              "disturbance": disturbance}
+    if encoder is not None:
+        parts = {"load_cart_encoder": encoder, **parts}
     return LabResult(lab=LAB, config=config, rig=rig.provenance(),
                      nominal=nominal_parameters(), parameters=params, model=model, parts=parts,
                      stages=stages, runs=runs)

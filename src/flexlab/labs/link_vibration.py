@@ -12,7 +12,9 @@ stages (see :func:`run_vibration`), and usable on its own:
 3. **chirp experiment** (Part 2): a chirp voltage into the hub-free rig, the
    single-sided amplitude spectrum of alpha (the lab's appendix) and its dominant peaks;
 4. **mode shapes on the rig** (Part 3): a sine voltage at each of the first two chirp
-   peaks; on the twin, the deflection shape along the link from its modal coordinates
+   peaks; on the twin, the deflection shape along the link from its modal coordinates;
+   on a real rig, the seed's experimental shape, eq. 1.25 with ``beta`` from the
+   measured frequency (:mod:`flexlab.bench.mode_shape`), and the nodes the person saw
    (table B.2);
 5. **frequency analysis**: bandwidth, margins and Bode data for full- and
    partial-state feedback (:mod:`flexlab.analysis.frequency`);
@@ -29,6 +31,8 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.frequency import analyze_state_feedback
+from flexlab.bench import steps
+from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop, StateFeedback, partial_state_gain
 from flexlab.errors import DataError, ParameterError
 from flexlab.identify.repeated import RepeatedFreeOscillation, identify_repeated
@@ -50,9 +54,10 @@ from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import Chirp, sample_times
 
-__all__ = ["CHIRP", "FREE_OSCILLATION_LOCATIONS", "beam_theory", "chirp_experiment",
-           "dominant_peaks", "lab_mode_shape", "mode_shape_experiment", "normalized_shape",
-           "repeated_free_oscillation", "run_vibration", "twin_modes"]
+__all__ = ["CHIRP", "FREE_OSCILLATION_LOCATIONS", "MODE_SHAPE_RIG_S", "beam_theory",
+           "chirp_experiment", "dominant_peaks", "lab_mode_shape", "measured_mode_shape",
+           "mode_shape_experiment", "normalized_shape", "repeated_free_oscillation",
+           "run_vibration", "twin_modes"]
 
 #: The chirp voltage.  Start 0.1 Hz and a rise of 0.4 Hz/s as in the lab's chirp block
 #: (0.2 Hz at 0.25 s), for 60 s: up to 24.1 Hz, above the second mode (16-20 Hz on the
@@ -67,6 +72,9 @@ FREE_OSCILLATION_LOCATIONS = ("tip", "middle", "base")
 #: the gauge reads mode 2 about six times amplified and 3 V brings some units' reading to
 #: 16-17 deg, too close to the 25 deg limit for a softer unit.
 MODE_SINE_AMPLITUDES_V = (1.0, 2.0)
+#: Length of each mode-shape run on a real rig: lab 003 drives each sine for at least 20 s
+#: while the student watches the link (the twin's 8 s are enough for a steady fit).
+MODE_SHAPE_RIG_S = 20.0
 
 
 # --- beam theory -----------------------------------------------------------------------------
@@ -158,17 +166,22 @@ def twin_modes(rig) -> dict[str, Any] | None:
 # --- experiments -------------------------------------------------------------------------------
 def repeated_free_oscillation(rig, *, inertia: float, duration_s: float = 5.0,
                               locations: Sequence[str] = FREE_OSCILLATION_LOCATIONS,
-                              limit_rad: float | None = None
+                              limit_rad: float | None = None, bench: LabBench | None = None
                               ) -> tuple[RepeatedFreeOscillation, dict[str, Run]]:
-    """One free oscillation per perturbation location, identified and averaged."""
+    """One free oscillation per perturbation location, identified and averaged.
+
+    Each is the stage ``free_oscillation_<location>`` through ``bench`` (the person asked
+    to hold the servo and bend the link there).
+    """
+    bench = bench if bench is not None else LabBench()
     n = int(round(duration_s / rig.sample_time_s))
     limits = SafetyLimits({"alpha": limit_rad}) if limit_rad else None
     runs = {}
     for loc in locations:
-        runs[loc] = run_experiment(rig, OpenLoop(np.zeros(n)), duration_s=duration_s,
-                                   experiment="free_oscillation", limits=limits,
-                                   prepare_options={"location": loc},
-                                   meta={"stage": f"free_oscillation_{loc}", "location": loc})
+        runs[loc] = bench.run(rig, OpenLoop(np.zeros(n)), stage=f"free_oscillation_{loc}",
+                              duration_s=duration_s, step=steps.link_free_oscillation(loc),
+                              experiment="free_oscillation", limits=limits,
+                              prepare_options={"location": loc}, meta={"location": loc})
     rep = identify_repeated([(r.time, r["alpha"]) for r in runs.values()], inertia=inertia,
                             labels=tuple(locations))
     return rep, runs
@@ -203,15 +216,20 @@ def dominant_peaks(spectrum: Spectrum, *, count: int = 2, min_frequency_Hz: floa
     return out
 
 
-def chirp_experiment(rig, *, chirp: Chirp = CHIRP, limit_rad: float | None = None) -> ChirpResult:
+def chirp_experiment(rig, *, chirp: Chirp = CHIRP, limit_rad: float | None = None,
+                     bench: LabBench | None = None) -> ChirpResult:
     """Chirp voltage into the hub-free rig; amplitude spectrum of alpha and its peaks."""
+    bench = bench if bench is not None else LabBench()
     dt = rig.sample_time_s
     u = chirp(sample_times(chirp.duration_s, dt))
     limits = SafetyLimits({"alpha": limit_rad}) if limit_rad else None
-    run = run_experiment(rig, OpenLoop(u), duration_s=chirp.duration_s, experiment="open_loop",
-                         limits=limits, meta={"stage": "chirp", "chirp": {
-                             "amplitude_V": chirp.amplitude, "start_Hz": chirp.start_Hz,
-                             "stop_Hz": chirp.stop_Hz, "duration_s": chirp.duration_s}})
+    step = steps.motor_stage(rig.lab, f"Chirp: a {chirp.amplitude:g} V sine sweeping from "
+                             f"{chirp.start_Hz:g} to {chirp.stop_Hz:g} Hz",
+                             duration_s=chirp.duration_s)
+    run = bench.run(rig, OpenLoop(u), stage="chirp", duration_s=chirp.duration_s, step=step,
+                    experiment="open_loop", limits=limits, meta={"chirp": {
+                        "amplitude_V": chirp.amplitude, "start_Hz": chirp.start_Hz,
+                        "stop_Hz": chirp.stop_Hz, "duration_s": chirp.duration_s}})
     spec = amplitude_spectrum(run.time, run["alpha"])
     peaks = dominant_peaks(spec, count=2, max_frequency_Hz=chirp.stop_Hz)
     return ChirpResult(run, spec, peaks, chirp)
@@ -248,7 +266,8 @@ def normalized_shape(y: np.ndarray) -> np.ndarray:
 
 def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V: float,
                           duration_s: float = 8.0, fit_s: float = 3.0,
-                          limit_rad: float | None = None) -> ModeShape | None:
+                          limit_rad: float | None = None,
+                          bench: LabBench | None = None) -> ModeShape | None:
     """Drive a sine at ``frequency_rad_s``; the deflection shape from the twin's modes.
 
     The modal coordinates over the last ``fit_s`` seconds are fitted by a sine at the
@@ -258,13 +277,14 @@ def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V
     """
     if not hasattr(rig, "true_state"):
         return None
+    bench = bench if bench is not None else LabBench()
     dt = rig.sample_time_s
     t = sample_times(duration_s, dt)
     rec = _ShapeRecorder(amplitude_V * np.sin(frequency_rad_s * t), rig)
     limits = SafetyLimits({"alpha": limit_rad}) if limit_rad else None
-    run = run_experiment(rig, rec, duration_s=duration_s, experiment="open_loop", limits=limits,
-                         meta={"stage": f"mode_shape_{mode}", "drive_frequency_rad_s":
-                               frequency_rad_s, "amplitude_V": amplitude_V})
+    run = bench.run(rig, rec, stage=f"mode_shape_{mode}", duration_s=duration_s,
+                    experiment="open_loop", limits=limits,
+                    meta={"drive_frequency_rad_s": frequency_rad_s, "amplitude_V": amplitude_V})
     eta = np.array(rec.eta)
     tt = np.arange(eta.shape[0]) * dt
     periods = max(1, int(fit_s * frequency_rad_s / (2 * math.pi)))
@@ -285,6 +305,30 @@ def mode_shape_experiment(rig, *, mode: int, frequency_rad_s: float, amplitude_V
     return ModeShape(mode, float(frequency_rad_s), float(amplitude_V), xs, measured, theory,
                      _nodes(xs, measured), tuple(float(v) for v in beam.node_positions(mode)),
                      float(np.degrees(math.hypot(th[0], th[1]))), run, seen, _nodes(xs, seen))
+
+
+def measured_mode_shape(rig, *, mode: int, frequency_rad_s: float, amplitude_V: float,
+                        duration_s: float = MODE_SHAPE_RIG_S, limit_rad: float | None = None,
+                        bench: LabBench | None = None) -> ModeShape:
+    """Lab 003 Part 3 on any rig, from measured data only (no hidden state).
+
+    The sine runs as the stage ``mode_shape_<mode>``
+    (:func:`flexlab.bench.mode_shape.mode_shape_stage`); the person is asked for the
+    nodes seen; the shape is eq. 1.25 with ``beta L`` from the measured frequency
+    (eq. 1.26), its nodes the ``measured_nodes``; ``hub_amplitude_deg`` is the servo's
+    measured amplitude at the drive frequency.
+    """
+    from flexlab.bench.mode_shape import mode_shape_stage
+
+    limits = SafetyLimits({"alpha": limit_rad}) if limit_rad else None
+    shape, run = mode_shape_stage(rig, mode=mode, frequency_rad_s=frequency_rad_s,
+                                  amplitude_V=amplitude_V, duration_s=duration_s,
+                                  limits=limits, bench=bench)
+    return ModeShape(mode, float(frequency_rad_s), float(amplitude_V), shape.x_over_L,
+                     shape.shape, shape.theory, shape.nodes, shape.theory_nodes,
+                     float(shape.response.get("theta_amplitude_deg", math.nan)), run, None,
+                     shape.seen_nodes, basis="measured frequency",
+                     response=dict(shape.response), beta_l=shape.beta_l)
 
 
 # --- simulation from measured initial conditions -----------------------------------------------
@@ -318,20 +362,22 @@ def simulate_from_measurement(model, gain, run: Run, *, partial: bool, setpoint,
 def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: float,
                   derivative_cutoff_rad_s, lab: str, free_oscillation_s: float = 5.0,
                   limit_rad: float | None = None,
-                  say: Callable[[str], None] = lambda m: None) -> VibrationResult:
+                  say: Callable[[str], None] = lambda m: None,
+                  bench: LabBench | None = None) -> VibrationResult:
     """The vibration procedures after the closed-loop stages.
 
     ``stages`` are the lab's tracking stages (``full_state`` and ``partial_state`` are
     simulated again from their measured initial states).  Returns the typed results;
     their :meth:`~VibrationResult.parts` go into results.json and their runs into the
-    data files.
+    data files.  Every experiment on ``rig`` goes through ``bench``.
     """
+    bench = bench if bench is not None else LabBench()
     runs: dict[str, Run] = {}
     say("repeated free oscillations: tip, middle, base")
     try:
         rep, free_runs = repeated_free_oscillation(rig, inertia=inertia,
                                                    duration_s=free_oscillation_s,
-                                                   limit_rad=limit_rad)
+                                                   limit_rad=limit_rad, bench=bench)
         repeated = RepeatedResult(rep, free_runs)
     except DataError as exc:  # a bad push on a real rig must not lose the closed-loop work
         rep, repeated = None, RepeatedResult(None, {}, str(exc))
@@ -340,18 +386,20 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: flo
 
     theory = beam_theory(n_modes=3)
     say("chirp experiment and spectrum")
-    ch = chirp_experiment(rig, limit_rad=limit_rad)
+    ch = chirp_experiment(rig, limit_rad=limit_rad, bench=bench)
     runs["chirp"] = ch.run
     twin = twin_modes(rig)
 
     say("mode shapes: sine at the first two chirp peaks")
     shapes = []
     for i, p in enumerate(ch.peaks[:2]):
-        s = mode_shape_experiment(rig, mode=i + 1, frequency_rad_s=p.frequency_rad_s,
-                                  amplitude_V=MODE_SINE_AMPLITUDES_V[i], limit_rad=limit_rad)
-        if s is not None:
-            shapes.append(s)
-            runs[f"mode_shape_{i + 1}"] = s.run
+        options = {"mode": i + 1, "frequency_rad_s": p.frequency_rad_s,
+                   "amplitude_V": MODE_SINE_AMPLITUDES_V[i], "limit_rad": limit_rad,
+                   "bench": bench}
+        s = (mode_shape_experiment(rig, **options) if hasattr(rig, "true_state") else
+             measured_mode_shape(rig, **options))
+        shapes.append(s)
+        runs[f"mode_shape_{i + 1}"] = s.run
     modes = ModesResult(theory, twin, ch, tuple(shapes),
                         rep.average.natural_frequency_rad_s if rep else math.nan)
 
@@ -368,5 +416,6 @@ def run_vibration(*, rig, model, design, stages: Mapping[str, Any], inertia: flo
                                         setpoint=meas["setpoint"],
                                         derivative_cutoff_rad_s=derivative_cutoff_rad_s, lab=lab)
         sims[name] = SimulationComparison(meas, sim)
-        runs[f"simulation_from_measured_{name}"] = sim
+        runs[f"simulation_from_measured_{name}"] = bench.keep(
+            f"simulation_from_measured_{name}", sim)
     return VibrationResult(repeated, modes, analyses, sims, runs)

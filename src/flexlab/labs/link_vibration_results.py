@@ -100,7 +100,14 @@ class ChirpResult:
 
 @dataclass(frozen=True, eq=False)
 class ModeShape:
-    """A measured (twin) deflection shape at one drive frequency, with theory."""
+    """A deflection shape at one drive frequency, with theory.
+
+    ``basis`` says where ``measured`` comes from: ``"twin"``, the virtual rig's modal
+    coordinates (relative to the hub); ``"measured frequency"``, a real rig: eq. 1.25
+    with ``beta L`` from the measured frequency (lab 003's experimental shape,
+    ``beta_l``), ``response`` the link's and the servo's measured amplitudes at the
+    drive frequency and ``seen_nodes`` what the person saw.
+    """
 
     mode: int
     frequency_rad_s: float
@@ -115,11 +122,25 @@ class ModeShape:
     #: The shape as seen from the bench, ``x theta + w(x)`` (hub rotation included).
     seen: np.ndarray | None = None
     seen_nodes: tuple[float, ...] = ()
+    basis: str = "twin"
+    response: Mapping[str, Any] = field(default_factory=dict)
+    beta_l: float | None = None
+
+    @property
+    def from_twin(self) -> bool:
+        """Whether ``measured`` is the twin's own deflection (else: from the frequency)."""
+        return self.basis == "twin"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain description (shapes sampled at 41 points)."""
         step = max(1, (self.x_over_L.size - 1) // 40)
-        return {"mode": self.mode, "drive_frequency_rad_s": self.frequency_rad_s,
+        extra = {} if self.from_twin else {
+            "beta_L": self.beta_l, "response": dict(self.response),
+            "normalization": "largest |v| = 1, tip positive; measured: eq. 1.25 with beta L = "
+                             "sqrt(omega) (rho L^4 / EI)^(1/4) from the measured frequency "
+                             "(eq. 1.26); seen: the nodes the person saw on the link"}
+        return {"mode": self.mode, "basis": self.basis,
+                "drive_frequency_rad_s": self.frequency_rad_s,
                 "drive_frequency_Hz": self.frequency_rad_s / (2 * math.pi),
                 "amplitude_V": self.amplitude_V, "measured_nodes_x_over_L":
                     list(self.measured_nodes), "theory_nodes_x_over_L": list(self.theory_nodes),
@@ -131,7 +152,7 @@ class ModeShape:
                 "seen_shape": None if self.seen is None else self.seen[::step].tolist(),
                 "normalization": "largest |v| = 1, tip positive; measured: w(x) relative to "
                                  "the hub; seen: x theta + w(x), as from the bench (nodes "
-                                 "within 0.05 L of the hub not counted)"}
+                                 "within 0.05 L of the hub not counted)", **extra}
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,13 +24,15 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.specs import Spec
+from flexlab.bench import steps
+from flexlab.bench.session import LabBench
 from flexlab.control.observer import HighGainObserver
 from flexlab.control.state_feedback import StateFeedback
 from flexlab.design.place import desired_poles, place
-from flexlab.errors import DesignError, MissingDependencyError
+from flexlab.errors import DesignError
 from flexlab.identify.sweep import identify_sweep
 from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.validation import run_validation
@@ -39,7 +41,7 @@ from flexlab.params.rotflex import rotary_flexible_joint_nominal
 from flexlab.plants import rotary_flexible_joint as plant
 from flexlab.report.text import stage_line
 from flexlab.rigs.base import Rig
-from flexlab.rigs.loop import SafetyLimits, run_experiment
+from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import Chirp, SquareWave, sample_times
@@ -160,12 +162,8 @@ def check_config(config: RotaryFlexibleJointConfig) -> None:
                           f"{config.sweep_stop_Hz:g} Hz")
 
 
-def real_rig_factory() -> Callable[[], Rig]:
-    """No HIL rig is implemented for the ROTFLEX yet (its arm encoder channel)."""
-    raise MissingDependencyError(
-        "no Quanser HIL rig is implemented for the rotary flexible joint yet (the ROTFLEX "
-        "arm encoder channel is not wired in flexlab.rigs.quanser); run it on the virtual rig "
-        "(--rig virtual)")
+#: The lab's Quanser HIL rig: ``(wiring=None, *, prompter=None) -> (() -> HILRig)``.
+real_rig_factory = quanser_rig_factory(info_of(__name__)["id"])
 
 
 def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
@@ -307,7 +305,7 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
 
 
 def _sweep(rig: Rig, config: RotaryFlexibleJointConfig, base_params: ParameterSet,
-           limits: SafetyLimits) -> IdentificationPart:
+           limits: SafetyLimits, bench: LabBench) -> IdentificationPart:
     """The sine sweep and its power-spectrum identification (sec. 2.3.1)."""
     dt = rig.sample_time_s
     chirp = Chirp(amplitude=config.sweep_amplitude_deg * RAD_PER_DEG,
@@ -316,10 +314,10 @@ def _sweep(rig: Rig, config: RotaryFlexibleJointConfig, base_params: ParameterSe
     tracker = SweepTracker(chirp(sample_times(config.sweep_duration_s, dt)),
                            kp=config.sweep_kp_V_per_rad, kd=config.sweep_kd_Vs_per_rad,
                            sample_time_s=dt, cutoff_rad_s=config.observer_cutoff_rad_s[0])
-    sweep = run_experiment(rig, tracker, duration_s=config.sweep_duration_s,
-                           experiment="sine_sweep", limits=limits,
-                           meta={"stage": "sine_sweep", "controller": tracker.describe(),
-                                 "sweep": asdict(chirp)})
+    sweep = bench.run(rig, tracker, stage="sine_sweep", duration_s=config.sweep_duration_s,
+                      step=steps.joint_sweep(config.sweep_duration_s), experiment="sine_sweep",
+                      limits=limits, meta={"controller": tracker.describe(),
+                                           "sweep": asdict(chirp)})
     band = (0.5 * config.sweep_start_Hz, 1.5 * config.sweep_stop_Hz)
     ident = identify_sweep(sweep.time, sweep["alpha"], inertia=base_params.Jarm, band_Hz=band)
     details = {"max_abs_alpha_deg": float(np.degrees(np.nanmax(np.abs(sweep["alpha"])))),
@@ -332,7 +330,8 @@ def _sweep(rig: Rig, config: RotaryFlexibleJointConfig, base_params: ParameterSe
 
 def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
-            progress: Callable[[str], None] | None = None) -> LabResult:
+            progress: Callable[[str], None] | None = None,
+            bench: LabBench | None = None) -> LabResult:
     """Do the whole lab and return the results.
 
     Parameters
@@ -343,6 +342,9 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
         Returns the rig to use (default: the virtual twin seeded with ``config.seed``).
     progress : callable, optional
         Called with a short message before each stage.
+    bench : LabBench, optional
+        The person asked before each stage on the rig and where each stage goes as it
+        ends (:class:`flexlab.bench.session.LabBench`; default: nobody, nowhere).
 
     Returns
     -------
@@ -351,6 +353,7 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
     config = config or RotaryFlexibleJointConfig()
     check_config(config)
     say = progress or (lambda msg: None)
+    bench = bench if bench is not None else LabBench()
     rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
     dt = rig.sample_time_s
     base_params = LAB.parameters(config.overrides)
@@ -359,7 +362,7 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
 
     # 1. sine sweep -> power spectrum -> wn -> Ks
     say("sine sweep: the servo tracks the sweep, the arm swings")
-    ident = _sweep(rig, config, base_params, limits)
+    ident = _sweep(rig, config, base_params, limits, bench)
     runs["sine_sweep"] = ident.run
     params = base_params if not ident.used_in_model else base_params.replace(
         Ks=ident.result.stiffness, source="identified from the sine sweep", name=base_params.name)
@@ -371,7 +374,7 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
     # 3. validation (the arm angle comes from an encoder: no gauge offset to refer out)
     say("model validation: step and pulse")
     validation = run_validation(rig, model, lab=LAB.id, step_V=config.validation_step_V,
-                                pulse_V=config.validation_pulse_V, limits=limits)
+                                pulse_V=config.validation_pulse_V, limits=limits, bench=bench)
     runs.update(validation.runs)
 
     # 4. pole placement and simulation
@@ -385,17 +388,25 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
     stages: dict[str, TrackingStage] = {"simulation": run_tracking(
         "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
         feedback(placed.gain, setup, sample_time_s=dt, cutoff_rad_s=cut), setup)}
+    bench.keep("simulation", stages["simulation"].run)
+
+    def motor(what: str):
+        return steps.motor_stage(LAB.id, f"{what}: a square wave of +-{config.amplitude_deg:g} "
+                                 "deg", duration_s=setup.duration_s)
 
     # 5. rig: full- and partial-state feedback with the observers
     for name, partial in (("full_state", False), ("partial_state", True)):
-        say(f"{name.replace('_', '-')} feedback on the rig")
+        what = f"{name.replace('_', '-')} feedback"
+        say(f"{what} on the rig")
         stages[name] = run_tracking(name, rig, feedback(placed.gain, setup, sample_time_s=dt,
-                                                        cutoff_rad_s=cut, partial=partial), setup)
+                                                        cutoff_rad_s=cut, partial=partial), setup,
+                                    bench=bench, step=motor(what.capitalize()))
     # 6. comparison: first-order filtered derivatives instead of the observers
     say("full-state feedback with filtered derivatives (comparison)")
     derivative = run_tracking("full_state_filtered_derivative", rig,
                               feedback(placed.gain, setup, sample_time_s=dt, cutoff_rad_s=cut,
-                                       observers=False), setup)
+                                       observers=False), setup, bench=bench,
+                              step=motor("Full-state feedback with filtered derivatives"))
     runs.update({name: stage.run for name, stage in stages.items()})
     runs["full_state_filtered_derivative"] = derivative.run
     parts = {"identification": ident, "model": ModelPart(model, params),

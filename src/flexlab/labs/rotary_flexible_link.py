@@ -22,12 +22,14 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.specs import Spec
+from flexlab.bench import steps
+from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop, StateFeedback
 from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation
 from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.validation import run_validation
@@ -37,7 +39,7 @@ from flexlab.params.core import ParameterSet
 from flexlab.plants import rotary_flexible_link as plant
 from flexlab.report.text import stage_line
 from flexlab.rigs.base import Rig
-from flexlab.rigs.loop import SafetyLimits, run_experiment
+from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
 from flexlab.signals import SquareWave
@@ -222,12 +224,8 @@ def tuning_problem(params: ParameterSet | None = None, *,
         default_criterion="robust")
 
 
-def real_rig_factory() -> Callable[[], Rig]:
-    """The Quanser HIL rig of this lab (checks that the SDK is installed first)."""
-    from flexlab.rigs.quanser import QuanserRig, require_sdk
-
-    require_sdk()
-    return QuanserRig
+#: The lab's Quanser HIL rig: ``(wiring=None, *, prompter=None) -> (() -> HILRig)``.
+real_rig_factory = quanser_rig_factory(info_of(__name__)["id"])
 
 
 def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
@@ -329,7 +327,8 @@ def default_design(params: ParameterSet) -> LabDesign:
 
 def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
-            progress: Callable[[str], None] | None = None) -> LabResult:
+            progress: Callable[[str], None] | None = None,
+            bench: LabBench | None = None) -> LabResult:
     """Do the whole lab and return the results.
 
     Parameters
@@ -340,6 +339,9 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
         Returns the rig to use (default: the virtual twin seeded with ``config.seed``).
     progress : callable, optional
         Called with a short message before each stage.
+    bench : LabBench, optional
+        The person asked before each stage on the rig and where each stage goes as it
+        ends (:class:`flexlab.bench.session.LabBench`; default: nobody, nowhere).
 
     Returns
     -------
@@ -348,6 +350,7 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     config = config or RotaryFlexibleLinkConfig()
     check_config(config)
     say = progress or (lambda msg: None)
+    bench = bench if bench is not None else LabBench()
     rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
     dt = rig.sample_time_s
     base = LAB.parameters(config.overrides)
@@ -357,9 +360,10 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     # 1. stiffness from a free oscillation
     say("free oscillation: servo held, link perturbed")
     n_free = int(round(config.free_oscillation_s / dt))
-    free = run_experiment(rig, OpenLoop(np.zeros(n_free)), duration_s=config.free_oscillation_s,
-                          experiment="free_oscillation", limits=limits,
-                          meta={"stage": "free_oscillation"})
+    free = bench.run(rig, OpenLoop(np.zeros(n_free)), stage="free_oscillation",
+                     duration_s=config.free_oscillation_s,
+                     step=steps.link_free_oscillation("tip"), experiment="free_oscillation",
+                     limits=limits)
     runs["free_oscillation"] = free
     ident = identify_free_oscillation(free.time, free["alpha"], inertia=base.Jl)
     user_ks = "Ks" in config.overrides
@@ -374,7 +378,7 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     say("model validation: step and pulse")
     validation = run_validation(rig, model, lab=LAB.id, step_V=config.validation_step_V,
                                 pulse_V=config.validation_pulse_V, limits=limits,
-                                refer_alpha_offset=True)
+                                refer_alpha_offset=True, bench=bench)
     runs.update(validation.runs)
 
     # 4. design and simulation
@@ -385,12 +389,17 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     stages: dict[str, TrackingStage] = {"simulation": run_tracking(
         "simulation", LinearModelRig(model, lab=LAB.id, sample_time_s=dt),
         feedback(design.gain, setup, sample_time_s=dt, derivative_cutoff_rad_s=cut), setup)}
+    bench.keep("simulation", stages["simulation"].run)
     # 5. on the rig: full- and partial-state feedback
     for name, partial in (("full_state", False), ("partial_state", True)):
-        say(f"{name.replace('_', '-')} feedback on the rig")
-        stages[name] = run_tracking(name, rig, feedback(design.gain, setup, sample_time_s=dt,
-                                                        derivative_cutoff_rad_s=cut,
-                                                        partial=partial), setup)
+        what = f"{name.replace('_', '-')} feedback"
+        say(f"{what} on the rig")
+        stages[name] = run_tracking(
+            name, rig, feedback(design.gain, setup, sample_time_s=dt,
+                                derivative_cutoff_rad_s=cut, partial=partial), setup,
+            bench=bench, step=steps.motor_stage(LAB.id, f"{what.capitalize()}: a square wave "
+                                                f"of +-{config.amplitude_deg:g} deg",
+                                                duration_s=setup.duration_s))
     runs.update({name: stage.run for name, stage in stages.items()})
     provenance = rig.provenance()  # before the vibration analysis adds more experiments
 
@@ -401,7 +410,7 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
     vibration = run_vibration(rig=rig, model=model, design=design.design, stages=stages,
                               inertia=base.Jl, derivative_cutoff_rad_s=cut, lab=LAB.id,
                               free_oscillation_s=config.free_oscillation_s,
-                              limit_rad=LINK_LIMIT_RAD, say=say)
+                              limit_rad=LINK_LIMIT_RAD, say=say, bench=bench)
     runs.update(vibration.runs)
     parts = {"identification": IdentificationPart(ident, free, not user_ks, kind="rotary"),
              "model": ModelPart(model, params), "validation": validation, "design": design}

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 
 from flexlab.analysis.fit import fit_percent
+from flexlab.bench.session import LabBench
+from flexlab.bench.steps import motor_stage
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.linear import LinearModel
 from flexlab.rigs.base import Rig
@@ -77,14 +79,17 @@ class ValidationResult:
 
 
 def run_validation(rig: Rig, model: LinearModel, *, lab: str, step_V: float, pulse_V: float,
-                   limits: SafetyLimits, refer_alpha_offset: bool = False) -> ValidationResult:
+                   limits: SafetyLimits, refer_alpha_offset: bool = False,
+                   bench: LabBench | None = None) -> ValidationResult:
     """A ``step_V`` step and a 0.25 s ``pulse_V`` pulse into the rig and into the model.
 
     Both inputs start at 0.5 s in 2 s records.  Each run keeps the rig's signals and adds
     ``theta_model`` and ``alpha_model`` (the design model driven by the same voltage, as a
     :class:`~flexlab.rigs.model_rig.LinearModelRig`).  With ``refer_alpha_offset`` the
     measured alpha is referred to its mean over the rest before the input (a strain
-    gauge's offset) for the fit; the offset is recorded in the run's meta.
+    gauge's offset) for the fit; the offset is recorded in the run's meta.  The rig's
+    runs go through ``bench`` (the person warned that the motor moves; each run, with
+    the model's signals, handed over as it ends).
 
     Returns
     -------
@@ -92,14 +97,17 @@ def run_validation(rig: Rig, model: LinearModel, *, lab: str, step_V: float, pul
         Runs ``validation_step`` and ``validation_pulse`` and their fits.
     """
     dt = rig.sample_time_s
+    bench = bench if bench is not None else LabBench()
     runs: dict[str, Run] = {}
     fits: dict[str, ValidationFit] = {}
     inputs = (("step", StepInput(step_V, start_s=INPUT_START_S), step_V),
               ("pulse", Pulse(pulse_V, start_s=INPUT_START_S, width_s=PULSE_WIDTH_S), pulse_V))
     for name, signal, amplitude in inputs:
         u = signal(sample_times(RECORD_S, dt))
-        meas = run_experiment(rig, OpenLoop(u), duration_s=RECORD_S, experiment="open_loop",
-                              limits=limits, meta={"stage": f"validation_{name}"})
+        what = f"Model validation: a {amplitude:g} V {name} into the motor"
+        meas = bench.run(rig, OpenLoop(u), stage=f"validation_{name}", duration_s=RECORD_S,
+                         step=motor_stage(lab, what, duration_s=RECORD_S),
+                         experiment="open_loop", limits=limits, keep=False)
         sim = run_experiment(LinearModelRig(model, lab=lab, sample_time_s=dt), OpenLoop(u),
                              duration_s=RECORD_S, experiment="open_loop",
                              meta={"stage": f"validation_{name}_model"})
@@ -109,7 +117,7 @@ def run_validation(rig: Rig, model: LinearModel, *, lab: str, step_V: float, pul
         if refer_alpha_offset:
             offset = float(np.mean(run["alpha"][run.time < signal.start_s]))
             run.meta["alpha_offset_rad"] = offset
-        runs[f"validation_{name}"] = run
+        runs[f"validation_{name}"] = bench.keep(f"validation_{name}", run)
         fits[name] = ValidationFit(
             amplitude, fit_percent(run["theta"], run["theta_model"]),
             fit_percent(run["alpha"] - offset, run["alpha_model"]),

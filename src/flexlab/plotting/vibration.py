@@ -94,12 +94,18 @@ def theory_mode_shapes_figure(theory) -> Figure:
 @styled
 def mode_shape_figure(shapes: Sequence) -> Figure:
     """Theoretical (eq. 1.25) and measured shapes with their nodes, one panel per mode."""
+    twin = all(getattr(s, "basis", "twin") == "twin" for s in shapes)
     fig, axes = styled_figure(nrows=len(shapes), panel_height_in=2.0, panel_titles=True,
-                              title="Mode shapes: theory (clamped link) and the virtual rig")
+                              title="Mode shapes: theory (clamped link) and the virtual rig"
+                              if twin else "Mode shapes: theory and the measured frequency")
     for ax, s in zip(axes, shapes, strict=True):
         ax.plot(s.x_over_L, s.theory, "--", color="0.3", lw=1.3, label="theory, eq. 1.25")
         ax.plot(s.x_over_L, s.measured, color="#1f77b4", lw=1.5,
-                label=f"rig, relative to the hub (sine at {s.frequency_rad_s:.1f} rad/s)")
+                label=f"rig, relative to the hub (sine at {s.frequency_rad_s:.1f} rad/s)"
+                if twin else f"eq. 1.25 at the measured {s.frequency_rad_s:.1f} rad/s")
+        if not twin:
+            for n in s.seen_nodes:
+                ax.plot([n], [0], "+", color="#2ca02c", ms=10, mew=2)
         if s.seen is not None:
             ax.plot(s.x_over_L, s.seen, color="#2ca02c", lw=1.2, ls="-.",
                     label="rig, as seen from the bench (hub rotation included)")
@@ -113,9 +119,10 @@ def mode_shape_figure(shapes: Sequence) -> Figure:
         def fmt(nodes):
             return ", ".join(f"{n:.3f}" for n in nodes) or "none"
 
-        seen = f", {fmt(s.seen_nodes)} (seen, +)" if s.seen is not None else ""
+        seen = f", {fmt(s.seen_nodes)} (seen, +)" if s.seen is not None or not twin else ""
         ax.set_title(f"mode {s.mode}: nodes at x/L = {fmt(s.theory_nodes)} (theory, o), "
-                     f"{fmt(s.measured_nodes)} (relative, x){seen}")
+                     f"{fmt(s.measured_nodes)} ({'relative' if twin else 'measured'}, x)"
+                     f"{seen}")
         ax.axhline(0, color="0.6", lw=0.7)
         ax.set_ylabel("v(x) / max|v|")
         ax.grid(True, alpha=0.3)

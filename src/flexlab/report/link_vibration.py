@@ -133,7 +133,26 @@ def _rest(ctx: ReportContext, n: int) -> None:
     # --- mode shapes --------------------------------------------------------------------------
     n += 1
     rep.heading(f"{n}. Mode shapes (table B.2)")
-    if modes.shapes:
+    twin = all(s.from_twin for s in modes.shapes)
+    if modes.shapes and not twin:  # a real rig: the shape from the measured frequency
+        f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
+                        caption="Theoretical shape (eq. 1.25 at the root of the frequency "
+                        "equation) and the experimental shape (eq. 1.25 with βL from the "
+                        "frequency measured by the chirp, eq. 1.26), normalized to a largest "
+                        "|v| of 1; + marks the nodes seen on the link while the sine ran.",
+                        alt="mode shapes")
+        rows = [[b["mode"], b["node"], b["theory_x_over_L"], _v(b["seen_x_over_L"]),
+                 _v(b["measured_x_over_L"])] for b in m["table_B2"]]
+        rep.table(["mode", "node number", "location x/L (theory)",
+                   "location x/L (seen on the rig)",
+                   "location x/L (eq. 1.25 at the measured frequency)"],
+                  rows, caption=f"Table B.2: node locations (Figure {f3})")
+        rep.paragraph(
+            "The experimental shape uses the measured frequency in eq. 1.26 for βL: a unit "
+            "whose mode lies below the catalogue beam's has a smaller βL, and its node moves "
+            "towards the tip. The nodes seen by eye on the rig include the hub's rotation "
+            "(the hub is free, not clamped); with no nodes typed in, that column is empty.")
+    elif modes.shapes:
         f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
                         caption="Theoretical shape (eq. 1.25) and the virtual rig's deflection "
                         "while a sine voltage drives the hub at the chirp's peaks (the twin "

@@ -16,13 +16,18 @@ A lab run writes into a folder of its own, through an :class:`OutputFolder`:
   folder with other files and no marker, a folder another run is writing into, and a
   disk with less free space than a run needs.  Each refusal is one line that says what
   to do.
-* **Written as it is measured.**  :meth:`OutputFolder.stage_written` writes a stage's
-  data (CSV and QUARC-style MAT) the moment the stage ends; then
+* **Written as it is measured.**  While a stage of a real rig runs its samples stream
+  to ``data/<stage>.stream.csv`` (:meth:`OutputFolder.stream_file`);
+  :meth:`OutputFolder.stage_written` writes a stage's data (CSV and QUARC-style MAT) the
+  moment the stage ends (and removes its stream file); a stage cut short is written as
+  ``data/<stage>.partial.csv`` and ``.mat`` (:meth:`OutputFolder.partial_written`); then
   :meth:`~OutputFolder.write_results` writes ``results.json`` and
   :meth:`~OutputFolder.write_report` the report and its figures.  A report that fails
   leaves the data and a ``results.json`` whose ``output_failures`` says what failed; a
   write that fails (a full disk) leaves every file written before it; an interrupted
-  or failed run leaves a ``results.json`` that says so and which stages it holds.
+  or failed run leaves a ``results.json`` that says so, which stages it holds and which
+  stage was cut (``stage_cut``), and ``data/runs.json`` with the written stages'
+  provenance.
 * **One run at a time.**  A lock (``.flexlab-lock``, released by the system even when
   the process is killed) refuses a second run into the same folder; a run killed
   while writing leaves its marker in state ``"running"``, and the next run keeps that
@@ -74,6 +79,7 @@ from flexlab.report.folder_checks import (
     read_marker,
     stale_temporary_folders,
 )
+from flexlab.rigs.interrupts import interruption
 
 __all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "RESERVE", "OutputFolder",
            "OutputPlan", "check_output_folder", "write_lab_outputs"]
@@ -137,13 +143,15 @@ class _Manifest:
     failures: list[dict[str, str]] = field(default_factory=list)
     earlier_runs: list[str] = field(default_factory=list)
     finished_utc: str | None = None
+    cut: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"flexlab_output": 1, "kind": "lab-run", "lab": self.lab,
                 "flexlab_version": __version__, "pid": os.getpid(),
                 "started_utc": self.started_utc, "finished_utc": self.finished_utc,
                 "state": self.state, "stages": self.stages, "files": self.files,
-                "failures": self.failures, "earlier_runs": self.earlier_runs}
+                "failures": self.failures, "earlier_runs": self.earlier_runs,
+                "stage_cut": self.cut}
 
 
 class OutputFolder:
@@ -198,6 +206,7 @@ class OutputFolder:
         self._began = False
         self._done = False
         self._results: dict[str, Any] | None = None
+        self._metas: dict[str, Any] = {}  # provenance of each stage written
         self._manifest = _Manifest(lab=lab, started_utc=_now())
         self.plan: OutputPlan | None = None
 
@@ -308,14 +317,22 @@ class OutputFolder:
         if self._done:
             return
         interrupted = isinstance(reason, KeyboardInterrupt)
-        text = ("interrupted (Ctrl-C)" if interrupted else
+        text = (interruption(reason) if interrupted else
                 reason if isinstance(reason, str) else f"{type(reason).__name__}: {reason}")
+        cut_run = getattr(reason, "run", None)
+        held = self._lock is not None and self._lock.held
+        if cut_run is not None and self._manifest.cut is None and held:
+            try:  # a stage cut short that no bench wrote: keep its samples now
+                self.partial_written(str(cut_run.meta.get("stage") or "cut_stage"), cut_run)
+            except (OutputError, ValueError, RuntimeError):
+                pass
         if self._began:
             if not getattr(reason, "recorded", False):
                 self._manifest.failures.append({"what": "run", "error": text})
             self._manifest.state = "interrupted" if interrupted else "failed"
             self._manifest.finished_utc = _now()
             self._write_failed_results(text, interrupted)
+            self._write_stage_provenance()
             self._write_marker(best_effort=True)
         self._release(remove_created=not self._began)
 
@@ -343,21 +360,56 @@ class OutputFolder:
         ValueError
             A malformed or repeated stage name.
         """
-        if not _STAGE_NAME.fullmatch(name):
-            raise ValueError(f"stage name {name!r} is not a plain file name")
+        _check_stage_name(name)
         if name in self._manifest.stages:
             raise ValueError(f"stage {name!r} was written already")
-        self._begin()
-        data = self.path / "data"
-        self._mkdir(data)
-        written = []
-        for suffix, writer in ((".csv", run.to_csv), (".mat", run.to_mat)):
-            target = data / f"{name}{suffix}"
-            self._write(f"data/{name}{suffix}", lambda p=target, w=writer: w(p))
-            written.append(target)
+        written = self._write_run(name, run)
         self._manifest.stages.append(name)
+        self._metas[name] = run.meta
+        self._drop_stream(name)
         self._write_marker()
-        return tuple(written)
+        return written
+
+    def stream_file(self, name: str) -> Path:
+        """Where a stage's samples stream while it runs: ``data/<name>.stream.csv``.
+
+        The file and its status (``.stream.json``) are listed in the marker, so a killed
+        run's stream is kept with its result; :meth:`stage_written` and
+        :meth:`partial_written` remove them once the stage's own files are written.
+        """
+        _check_stage_name(name)
+        self._begin()
+        self._mkdir(self.path / "data")
+        for rel in (f"data/{name}.stream.csv", f"data/{name}.stream.json"):
+            if rel not in self._manifest.files:
+                self._manifest.files.append(rel)
+        self._write_marker()
+        return self.path / "data" / f"{name}.stream.csv"
+
+    def partial_written(self, name: str, run) -> tuple[Path, ...]:
+        """Write the samples of a stage cut short (``data/<name>.partial.csv`` and ``.mat``).
+
+        The stage is recorded as the one cut (``stage_cut`` in the marker and in the
+        ``results.json`` of the interrupted or failed run): its name, why it stopped and
+        how many samples it kept.
+        """
+        _check_stage_name(name)
+        written = self._write_run(f"{name}.partial", run)
+        t = run.time
+        self._manifest.cut = {
+            "stage": name, "reason": run.meta.get("stop_reason"), "samples": int(t.size),
+            "recorded_s": float(t[-1] + float(run.meta.get("sample_time_s") or 0.0))
+            if t.size else 0.0,
+            "files": [p.relative_to(self.path).as_posix() for p in written]}
+        self._metas[f"{name}.partial"] = run.meta
+        self._drop_stream(name)
+        self._write_marker()
+        return written
+
+    @property
+    def stage_cut(self) -> dict[str, Any] | None:
+        """The stage cut short (see :meth:`partial_written`), or ``None``."""
+        return None if self._manifest.cut is None else dict(self._manifest.cut)
 
     def write_results(self, results: Mapping[str, Any]) -> Path:
         """Write ``results.json`` (JSON-safe: infinities as ``"inf"``)."""
@@ -462,6 +514,40 @@ class OutputFolder:
         return tuple(self._manifest.stages)
 
     # --- internals ----------------------------------------------------------------
+    def _write_run(self, name: str, run) -> tuple[Path, ...]:
+        self._begin()
+        data = self.path / "data"
+        self._mkdir(data)
+        written = []
+        for suffix, writer in ((".csv", run.to_csv), (".mat", run.to_mat)):
+            target = data / f"{name}{suffix}"
+            self._write(f"data/{name}{suffix}", lambda p=target, w=writer: w(p))
+            written.append(target)
+        return tuple(written)
+
+    def _drop_stream(self, name: str) -> None:
+        """Remove a stage's stream files (its own files hold the samples now)."""
+        for rel in (f"data/{name}.stream.csv", f"data/{name}.stream.json"):
+            if rel in self._manifest.files:
+                try:
+                    (self.path / rel).unlink(missing_ok=True)
+                except OSError:
+                    continue  # left on disk, and listed
+                self._manifest.files.remove(rel)
+
+    def _write_stage_provenance(self) -> None:
+        """``data/runs.json`` of the stages written, after a run that did not finish."""
+        if not self._metas or "data/runs.json" in self._manifest.files:
+            return
+        from flexlab.runs import json_default
+
+        text = json.dumps(self._metas, indent=1, default=json_default) + "\n"
+        try:
+            atomic_write(self.path / "data" / "runs.json", lambda f: f.write(text))
+        except OutputError:
+            return
+        self._manifest.files.append("data/runs.json")
+
     def _begin(self) -> None:
         """Before the first write: keep the earlier result, then write the new marker."""
         if self._began:
@@ -556,8 +642,12 @@ class OutputFolder:
         if self._results is None:
             self._results = {"lab": self.lab, "status": "interrupted" if interrupted else
                              "failed", "error": text, "stages_written": self.stages,
-                             "note": "the run did not finish; the data of the stages that "
-                                     "ended are in data/"}
+                             "stage_cut": self.stage_cut,
+                             "note": "the run did not finish: no specification was judged; "
+                                     "the data of the stages that ended are in data/"
+                                     + ("" if self._manifest.cut is None else
+                                        ", the samples of the stage cut short in "
+                                        f"data/{self._manifest.cut['stage']}.partial.csv")}
         self._results["output_failures"] = list(self._manifest.failures)
         self._dump_results(best_effort=True)
 
@@ -580,6 +670,11 @@ class OutputFolder:
                 self.path.rmdir()  # only if still empty
             except OSError:
                 pass
+
+
+def _check_stage_name(name: str) -> None:
+    if not _STAGE_NAME.fullmatch(name):
+        raise ValueError(f"stage name {name!r} is not a plain file name")
 
 
 def _reason(exc: OutputError) -> str:

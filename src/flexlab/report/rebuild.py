@@ -151,7 +151,8 @@ def _mode_shape(vib, d: Mapping[str, Any], run: Run | None):
         np.asarray(d["measured_shape"]), np.asarray(d["theory_shape"]),
         tuple(d["measured_nodes_x_over_L"]), tuple(d["theory_nodes_x_over_L"]),
         d["hub_amplitude_deg"], run, None if seen is None else np.asarray(seen),
-        tuple(d.get("seen_nodes_x_over_L", ())))
+        tuple(d.get("seen_nodes_x_over_L", ())), d.get("basis", "twin"),
+        dict(d.get("response") or {}), d.get("beta_L"))
 
 
 def _joint(folder: ResultsFolder):

@@ -23,8 +23,8 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["STOP_SIGNALS", "Interrupted", "StopRequest", "exit_code", "signal_name",
-           "stop_signals"]
+__all__ = ["STOP_SIGNALS", "Interrupted", "StopRequest", "exit_code", "interruption",
+           "signal_name", "stop_signals"]
 
 #: The signals that stop an experiment (SIGHUP where the platform has it).
 STOP_SIGNALS: tuple[int, ...] = tuple(
@@ -43,6 +43,20 @@ def signal_name(signum: int) -> str:
 def exit_code(signum: int) -> int:
     """The process exit status after a stop signal: ``128 + signum`` (130 for Ctrl-C)."""
     return 128 + int(signum)
+
+
+def interruption(exc: BaseException) -> str:
+    """What stopped a run: ``interrupted (Ctrl-C)``, or ``interrupted by SIGTERM`` (SIGHUP ...).
+
+    Examples
+    --------
+    >>> interruption(KeyboardInterrupt()), interruption(Interrupted(signal.SIGHUP))
+    ('interrupted (Ctrl-C)', 'interrupted by SIGHUP')
+    """
+    signum = getattr(exc, "signum", None)
+    if signum is None or signum == signal.SIGINT:
+        return "interrupted (Ctrl-C)"
+    return f"interrupted by {signal_name(signum)}"
 
 
 class Interrupted(KeyboardInterrupt):

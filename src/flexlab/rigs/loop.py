@@ -14,7 +14,8 @@ not in the rigs, so that a real unit gets exactly the protection the twin gets:
   (:mod:`flexlab.rigs.interrupts`), checked every sample: 0 V, then
   :class:`ExperimentInterrupted` with the partial run and the signal's exit code;
 * a rig may end a run itself with :class:`~flexlab.errors.RigStop` (a missed
-  deadline, its watchdog, a limit of its wiring): the run ends there like a limit stop;
+  deadline, its watchdog, a limit of its wiring): the run ends there like a limit stop
+  (with ``meta["rig_fault"]`` when the stop is the rig's own failure);
   any other :class:`~flexlab.errors.RigError` becomes :class:`ExperimentFailed`
   carrying the partial run;
 * with ``sink=`` every sample is also handed to the sink as it is recorded (streamed
@@ -164,6 +165,7 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
     log: dict[str, list[float]] = {}
     times: list[float] = []
     stop_reason = None
+    rig_fault = False  # the rig stopped the run for its own failure (timing, watchdog)
     status = "complete"
     vmax = rig.max_voltage_V
     stream_error: list[str] = []
@@ -192,6 +194,8 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         info = {"experiment": experiment, "sample_time_s": dt, "duration_s": duration_s,
                 "rig": rig.provenance(), "stop_reason": stop_reason, **(meta or {})}
         info["lab"] = rig.lab
+        if rig_fault:
+            info["rig_fault"] = True
         if stream_error:
             info["stream_error"] = stream_error[0]
         return Run(t, signals, info)
@@ -257,6 +261,7 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                         rig.wait()
                 except RigStop as exc:  # the rig has set 0 V itself (it may refuse writes)
                     stop_reason = f"stopped at t = {k * dt:.3f} s: {exc}; output set to 0 V"
+                    rig_fault = exc.fault
                     if exc.readings is not None and len(times) == k:  # the sample that tripped
                         record(k, clock(k), {**exc.readings, "voltage": 0.0})
                 except ExperimentInterrupted:

@@ -209,7 +209,7 @@ class HILBoard:
         except self.hw.HILError as exc:
             if abs(int(getattr(exc, "error_code", 0))) == QERR_BUFFER_OVERFLOW:
                 raise RigStop("the board's sample buffer overflowed: the loop fell too far "
-                              "behind its clock") from None
+                              "behind its clock", fault=True) from None
             raise self._fail("cannot read the next sample", exc) from None
         if got < 1:
             raise RigError("the board's reader task stopped delivering samples")

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from flexlab.bench.calibration import calibrate_gauge, calibrate_load_cart_encoder
-from flexlab.bench.procedures import run_stage
 from flexlab.bench.prompt import Prompter, Step
+from flexlab.bench.session import LabBench
 from flexlab.bench.steps import motor_stage
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.errors import DataError
@@ -108,9 +108,8 @@ class CheckReport:
                 "calibrations": self.calibrations}
 
 
-def _record(rig, controller, seconds, stage, out_dir):
-    return run_stage(rig, controller, stage=stage, duration_s=seconds, out_dir=out_dir,
-                     experiment="open_loop")
+def _record(rig, controller, seconds, stage, bench: LabBench):
+    return bench.run(rig, controller, stage=stage, duration_s=seconds, experiment="open_loop")
 
 
 def _rests(x: np.ndarray, dt: float) -> tuple[float, float]:
@@ -139,7 +138,8 @@ def _judge_move(name: str, delta: float, expected: float, unit: float) -> tuple[
 def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | None = None,
               update: bool = True, calibrate: bool = True, test_voltage_V: float = 1.0,
               out_dir: str | os.PathLike | None = None,
-              rig_factory: Callable[[Wiring], HILRig] | None = None) -> CheckReport:
+              rig_factory: Callable[[Wiring], HILRig] | None = None,
+              bench: LabBench | None = None) -> CheckReport:
     """Check a bench against its wiring with the person's help (see the module doc).
 
     Parameters
@@ -157,15 +157,20 @@ def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | N
     test_voltage_V : float
         The motor test's voltage.
     out_dir : path-like, optional
-        Where the check's records are written.
+        Where the check's records are written (a plain folder).
     rig_factory : callable, optional
         ``wiring -> rig`` (default :class:`HILRig`).
+    bench : LabBench, optional
+        Record through this bench instead of ``out_dir`` (e.g. into an output folder:
+        each record as it ends, the samples streamed).
 
     Returns
     -------
     CheckReport
     """
     make = rig_factory or (lambda w: HILRig(w))
+    if bench is None:
+        bench = LabBench.writing_to(out_dir) if out_dir is not None else LabBench()
     before = wiring
     w = wiring
     dt = w.sample_time_s
@@ -175,7 +180,7 @@ def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | N
     # 1. at rest
     prompter.ask(Step("check.rest", "Rig check: leave the rig at rest, nothing touching it; "
                       "press Enter to record 1 s", before_run=False))
-    rest = _record(make(w), OpenLoop(np.zeros(int(1.0 / dt))), 1.0, "check_rest", out_dir)
+    rest = _record(make(w), OpenLoop(np.zeros(int(1.0 / dt))), 1.0, "check_rest", bench)
     for e in w.encoders:
         spread = int(round(np.ptp(rest[e.signal]) / abs(e.unit_per_count)))
         findings.append(Finding(f"{e.signal} at rest (encoder {e.channel})",
@@ -207,7 +212,7 @@ def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | N
         prompter.ask(Step("check.move", f"Within 3 s after Enter, {what}, and hold it until the "
                           "5 s recording ends", needs_hand=True,
                           data={"signal": name, "amount": amount}))
-        run = _record(make(w), OpenLoop(np.zeros(int(5.0 / dt))), 5.0, f"check_{name}", out_dir)
+        run = _record(make(w), OpenLoop(np.zeros(int(5.0 / dt))), 5.0, f"check_{name}", bench)
         if name in _SPRINGS_BACK:
             prompter.ask(Step("check.release", "Let it go back; press Enter", before_run=False))
         if run.meta.get("stop_reason"):
@@ -239,7 +244,7 @@ def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | N
     prompter.ask(motor_stage(w.lab, f"Motor check: +{test_voltage_V:g} V for 0.4 s"))
     u = np.r_[np.zeros(int(0.3 / dt)), np.full(int(0.4 / dt), test_voltage_V),
               np.zeros(int(0.8 / dt))]
-    run = _record(make(w), OpenLoop(u), u.size * dt, "check_motor", out_dir)
+    run = _record(make(w), OpenLoop(u), u.size * dt, "check_motor", bench)
     moved = float(run[mover.signal][-1] - run[mover.signal][0])
     if run.meta.get("stop_reason"):
         findings.append(Finding("motor", "mismatch", run.meta["stop_reason"]))
@@ -260,12 +265,12 @@ def rig_check(wiring: Wiring, *, prompter: Prompter, path: str | os.PathLike | N
         rig = make(w)
         try:
             if w.gauge is not None:
-                cal, w = calibrate_gauge(rig, prompter=prompter, out_dir=out_dir)
+                cal, w = calibrate_gauge(rig, prompter=prompter, bench=bench)
                 calibrations["gauge"] = cal.to_dict()
                 findings.append(Finding("gauge constant", "fixed", f"{cal.rad_per_V:.4g} rad/V "
                                         f"(was {cal.previous_rad_per_V:.4g})"))
-            if w.lab == "linear-flexible-joint":
-                cal, w = calibrate_load_cart_encoder(rig, prompter=prompter, out_dir=out_dir)
+            if any(e.signal == "x_2" and e.m_per_count is not None for e in w.encoders):
+                cal, w = calibrate_load_cart_encoder(rig, prompter=prompter, bench=bench)
                 calibrations["load_cart_encoder"] = cal.to_dict()
                 findings.append(Finding("load-cart encoder gain", "fixed",
                                         f"{cal.m_per_count * 1e6:.4g} um/count from "

@@ -46,7 +46,12 @@ from flexlab.rigs.hil.timing import DeadlineMonitor
 from flexlab.rigs.hil.wiring import Wiring
 from flexlab.rigs.loop import SafetyLimits
 
-__all__ = ["EXPERIMENTS", "HAND_HELD", "HILRig"]
+__all__ = ["EXPERIMENTS", "HAND_HELD", "HOST_CLOCK", "HILRig"]
+
+#: The host's clock (s) against which each sample's lateness is measured, when a rig is
+#: made without ``host_clock``.  A simulated board whose time runs faster than the wall
+#: clock replaces it with its own simulated host time.
+HOST_CLOCK: Callable[[], float] = time.perf_counter
 
 _DISTURBANCE = ("disturbance_N", "disturbance_start_s", "disturbance_width_s")
 #: The experiments of each lab and the options each takes.  On a real rig the options
@@ -73,9 +78,9 @@ class HILRig:
         :func:`~flexlab.rigs.hil.wiring.default_wiring`).
     hardware : module, optional
         Quanser's ``quanser.hardware`` (imported on first use when not given).
-    host_clock : callable
-        Seconds on the host, for measuring lateness (``time.perf_counter``; a
-        simulated board may supply its own).
+    host_clock : callable, optional
+        Seconds on the host, for measuring lateness (default :data:`HOST_CLOCK`, that is
+        ``time.perf_counter``; a simulated board may supply its own).
     prompter : Prompter, optional
         Asked before every experiment (:func:`flexlab.bench.steps.default_step`) unless
         the lab's procedure has just asked in its own words (its step is pending).  The
@@ -84,7 +89,7 @@ class HILRig:
     """
 
     def __init__(self, wiring: Wiring, *, hardware=None,
-                 host_clock: Callable[[], float] = time.perf_counter,
+                 host_clock: Callable[[], float] | None = None,
                  prompter: Prompter | None = None) -> None:
         if not isinstance(wiring, Wiring):
             raise TypeError(f"wiring must be a Wiring; got {type(wiring).__name__}")
@@ -97,7 +102,7 @@ class HILRig:
         self.voltage_V = 0.0
         self.experiment: str | None = None
         self._hardware = hardware
-        self._clock = host_clock
+        self._clock = host_clock  # None: HOST_CLOCK, looked up when used
         self._board: HILBoard | None = None
         self._monitor = DeadlineMonitor(wiring.deadline, wiring.sample_time_s)
         self._limits = SafetyLimits(dict(wiring.limits))
@@ -189,7 +194,7 @@ class HILRig:
         """The next sample from the board (blocks until it is taken), in SI units."""
         board = self._require_board()
         volts, counts = board.read()
-        now = self._last_read_s = self._clock()
+        now = self._last_read_s = self._host_now()
         self._k += 1
         k = self._k
         alive = board.reload()
@@ -205,12 +210,12 @@ class HILRig:
             timeout = f"{self.wiring.watchdog_timeout_s * 1e3:g} ms"
             if reason is not None:
                 raise RigStop(f"{reason}; the board's watchdog ({timeout}) had expired and set "
-                              "the motor to 0 V", readings)
+                              "the motor to 0 V", readings, fault=True)
             raise RigStop(f"the board's watchdog expired (not reloaded within {timeout}) and "
-                          "had set the motor to 0 V", readings)
+                          "had set the motor to 0 V", readings, fault=True)
         if reason is not None:
             self._zero()
-            raise RigStop(reason, readings)
+            raise RigStop(reason, readings, fault=True)
         checked = readings
         if "dx" in self.wiring.limits:
             checked = {**readings, "dx": readings["x_2"] - readings["x_c"]}
@@ -240,11 +245,11 @@ class HILRig:
             if not board.expired_now():
                 raise
             self.voltage_V = 0.0  # an expired watchdog locks the outputs: it came first
-            held = (self._clock() - self._last_read_s) * 1e3
+            held = (self._host_now() - self._last_read_s) * 1e3
             raise RigStop(f"the board's watchdog expired (not reloaded within "
                           f"{self.wiring.watchdog_timeout_s * 1e3:g} ms: the program was held up "
                           f"{held:.1f} ms after reading sample {self._k}) and had set the motor "
-                          "to 0 V") from None
+                          "to 0 V", fault=True) from None
         self.voltage_V = v
 
     def wait(self) -> None:
@@ -272,7 +277,36 @@ class HILRig:
             "shutdown_problems": list(self._shutdown_problems),
         }
 
+    def recalibrate(self, wiring: Wiring) -> None:
+        """Use a corrected wiring from now on (a ruler calibration's, between two runs).
+
+        Only the calibration may change (signs, resolutions, the gauge's constant and
+        offset): the lab, the board and the channels must stay.
+
+        Raises
+        ------
+        RigError
+            During a run, or for a wiring of another bench.
+        """
+        if not isinstance(wiring, Wiring):
+            raise TypeError(f"wiring must be a Wiring; got {type(wiring).__name__}")
+        if self._board is not None:
+            raise RigError("the wiring cannot change while the board is open")
+        old = self.wiring
+        same = (wiring.lab == old.lab and wiring.board_type == old.board_type
+                and wiring.board_identifier == old.board_identifier
+                and [e.channel for e in wiring.encoders] == [e.channel for e in old.encoders]
+                and wiring.sample_time_s == old.sample_time_s)
+        if not same:
+            raise RigError("a recalibration may change the calibration only, not the lab, the "
+                           "board, the channels or the sample time")
+        self.wiring = wiring
+        self._scales = [e.unit_per_count for e in wiring.encoders]
+
     # --- internals --------------------------------------------------------------------------
+    def _host_now(self) -> float:
+        return (self._clock if self._clock is not None else HOST_CLOCK)()
+
     def _require_board(self) -> HILBoard:
         if self._board is None:
             raise RigError("the HIL rig is not open: use it inside 'with rig:' "
