@@ -86,6 +86,12 @@ def d(tmp_path_factory) -> Path:
     (root / "thesis" / "chapter1.tex").write_text("precious")
     (root / "a_file").write_text("x")
     (root / "dangling").symlink_to(root / "nowhere")
+    from flexlab.rigs.hil import rig_init
+
+    wiring = rig_init(LINK, root / "link.toml").read_text()
+    (root / "badsign.toml").write_text(wiring.replace("[encoders.theta]  # servo (load gear) "
+                                                      "angle\nchannel = 0\nsign = 1",
+                                                      "[encoders.theta]\nchannel = 0\nsign = 2"))
     return root
 
 
@@ -256,6 +262,31 @@ CASES = [
     ("out dangling", ["run", LINK, "--out", "{d}/dangling"], "is a broken symbolic link"),
     ("out holds results.json", ["run", LINK, "--out", "{d}/thesis"],
      "is not empty and holds no earlier flexlab results"),
+    # a real bench's options: meaningless on the twin; the wiring file; the SDK first
+    ("wiring on the twin", ["run", LINK, "--wiring", "{d}/link.toml", "--out", "{d}/o6"],
+     "--wiring is for a real bench (--rig quanser); the virtual rig needs no wiring"),
+    ("yes on the twin", ["run", JOINT, "--yes", "--out", "{d}/o7"],
+     "--yes is for a real bench (--rig quanser)"),
+    ("responder on the twin", ["run", CART, "--responder", "x:y", "--out", "{d}/o8"],
+     "--responder is for a real bench"),
+    ("no SDK", ["run", CART, "--rig", "quanser", "--yes", "--out", "{d}/o9"],
+     "the Quanser HIL Python API (quanser.hardware) is not installed"),
+    ("rig init board", ["rig", "init", "--lab", LINK, "--board", "q3", "--out", "{d}/w1.toml"],
+     "unknown board 'q3'; use one of q2_usb, q8_usb, qpid_e"),
+    ("rig init amplifier", ["rig", "init", "--lab", JOINT, "--amplifier", "X9", "--out",
+                            "{d}/w2.toml"], "unknown amplifier 'X9'"),
+    ("rig init over a file", ["rig", "init", "--lab", LINK, "--out", "{d}/a_file"],
+     "a_file already exists; choose another --out"),
+    ("rig init lab", ["rig", "init", "--lab", "nope", "--out", "{d}/w3.toml"],
+     "unknown lab 'nope'"),
+    ("rig check no file", ["rig", "check", "--lab", JOINT, "--wiring", "{d}/none.toml"],
+     "none.toml not found; write one with 'flexlab rig init --lab rotary-flexible-joint"),
+    ("rig check bad sign", ["rig", "check", "--lab", LINK, "--wiring", "{d}/badsign.toml"],
+     "badsign.toml: [encoders.theta] sign must be 1 or -1; got 2"),
+    ("rig check other lab", ["rig", "check", "--lab", CART, "--wiring", "{d}/link.toml"],
+     "is the wiring of the rotary-flexible-link lab, not of linear-flexible-joint"),
+    ("rig check no SDK", ["rig", "check", "--lab", LINK, "--wiring", "{d}/link.toml", "--yes"],
+     "the Quanser HIL Python API (quanser.hardware) is not installed"),
     # tune
     ("tune seed", ["tune", "--lab", LINK, "--seed", "-3"], "--seed must be a whole number"),
     ("tune plot folder", ["tune", "--lab", LINK, "--sweep", "q2", "--plot",

@@ -67,3 +67,48 @@ def test_cart_mat_in_millimetres_with_velocities(tmp_path):
     back = read_run(tmp_path / "lqr_rig.mat")
     for name in run.names:
         np.testing.assert_allclose(back[name], run[name], atol=1e-12)
+
+
+def hil_run():
+    t = np.arange(0, 1, 1e-3)
+    deadline = {"max_consecutive_misses": 10, "max_late_s": 0.02,
+                "rule": "stop after 10 late samples in a row or one sample more than 20 ms late",
+                "samples": t.size, "late_samples": 3, "max_lateness_s": 0.00412}
+    return Run(t, {"theta": 0.1 * np.sin(9 * t), "voltage": np.ones_like(t)},
+               {"rig": {"kind": "quanser", "deadline": deadline}})
+
+
+RULE = ("deadline policy: stop after 10 late samples in a row or one sample more than 20 ms "
+        "late; this run: 3 late samples of 1000, the latest 4.12 ms late")
+
+
+def test_a_real_rig_s_files_carry_the_deadline_policy_and_the_readers_skip_it(tmp_path):
+    run = hil_run()
+    csv = run.to_csv(tmp_path / "stage.csv")
+    lines = csv.read_text().splitlines()
+    assert lines[0] == f"# flexlab: {RULE}"
+    assert lines[1] == "time_s,theta_rad,voltage_V"
+    back = read_run(csv)  # the comment is not the header
+    np.testing.assert_allclose(back["theta"], run["theta"], rtol=1e-9)
+    assert read_signal(csv, signal="theta")[0].size == 1000
+    assert str(loadmat(run.to_mat(tmp_path / "stage.mat"))["flexlab_deadline"][0]) == RULE
+    assert read_run(tmp_path / "stage.mat")["theta"].size == 1000
+    # a twin's run has no deadline: no comment, no variable
+    plain = Run(run.time, dict(run.signals)).to_csv(tmp_path / "twin.csv")
+    assert plain.read_text().startswith("time_s,")
+    assert "flexlab_deadline" not in loadmat(Run(run.time, dict(run.signals)).to_mat(
+        tmp_path / "twin.mat"))
+
+
+def test_numpy_style_commented_headers_are_still_the_header(tmp_path):
+    from flexlab.csv_table import read_csv_table
+
+    p = tmp_path / "np.csv"
+    np.savetxt(p, np.column_stack([T, np.sin(T)]), delimiter=",", header="time_s,alpha_rad")
+    assert p.read_text().startswith("# time_s,alpha_rad\n")
+    header, data = read_csv_table(p)
+    assert header == ["time_s", "alpha_rad"] and data.shape == (T.size, 2)
+    q = tmp_path / "two.csv"  # a note, then numpy's commented header, then the numbers
+    q.write_text("# recorded on bench 3\n" + p.read_text())
+    header, data = read_csv_table(q)
+    assert header == ["time_s", "alpha_rad"] and data.shape == (T.size, 2)

@@ -106,6 +106,23 @@ def test_real_rig_factory_is_a_one_line_error_without_the_sdk(lab):
         assert callable(factory)
 
 
+def test_the_real_rig_is_the_hil_rig_with_the_lab_s_wiring(lab, fake_quanser, tmp_path):
+    import io
+
+    from flexlab.bench.prompt import Prompter
+    from flexlab.rigs.hil import HILRig, rig_init
+
+    prompter = Prompter(yes=True, stdout=io.StringIO())
+    rig = lab.real_rig_factory(prompter=prompter)()
+    assert isinstance(rig, HILRig) and rig.lab == lab.id and rig.prompter is prompter
+    assert set(lab.linear_model(lab.nominal_parameters()).outputs) <= set(rig.sensor_names)
+    own = rig_init(lab.id, tmp_path / "own.toml")
+    assert lab.real_rig_factory(own, prompter=prompter)().wiring.source == str(own)
+    other = next(i for i in LAB_IDS if i != lab.id)
+    with pytest.raises(FlexlabError, match=f"is the wiring of the {other} lab, not of {lab.id}"):
+        lab.real_rig_factory(rig_init(other, tmp_path / "other.toml"), prompter=prompter)
+
+
 def test_default_design_and_its_controller(lab):
     params = lab.nominal_parameters()
     d = lab.default_design(params)

@@ -357,3 +357,77 @@ def test_a_run_killed_while_writing_leaves_its_data_and_the_next_run_keeps_it(tm
         if rel.endswith(".csv"):
             assert read_run(kept / rel).time.size == 200000
     assert not list((out / "data").glob(".*.part"))  # a partial file went with it
+
+
+# --- a stage streamed while it runs, a stage cut short ------------------------------------
+def test_a_stream_file_is_listed_while_the_stage_runs_and_goes_when_the_stage_is_written(
+        tmp_path):
+    out = tmp_path / "out"
+    with OutputFolder(out, lab="demo") as folder:
+        path = folder.stream_file("chirp")
+        assert path == out / "data" / "chirp.stream.csv"
+        assert marker(out)["files"] == ["data/chirp.stream.csv", "data/chirp.stream.json"]
+        path.write_text("time_s,theta_rad\n0,0\n")
+        path.with_suffix(".json").write_text("{}")
+        folder.stage_written("chirp", small_run())
+        assert sorted(p.name for p in (out / "data").iterdir()) == ["chirp.csv", "chirp.mat"]
+        assert marker(out)["files"] == ["data/chirp.csv", "data/chirp.mat"]
+
+
+def test_a_cut_stage_is_written_as_partial_and_named_in_the_results_json(tmp_path):
+    out = tmp_path / "out"
+    folder = OutputFolder(out, lab="demo")
+    cut = small_run(601)
+    cut.meta.update(stage="validation_step", stop_reason="stopped by SIGTERM; output set to "
+                    "0 V", sample_time_s=1e-3)
+    with pytest.raises(KeyboardInterrupt):
+        with folder:
+            folder.stage_written("free_oscillation", small_run())
+            folder.stream_file("validation_step").write_text("time_s,theta_rad\n")
+            folder.partial_written("validation_step", cut)
+            raise KeyboardInterrupt
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["status"] == "interrupted" and "summary" not in saved
+    assert saved["stages_written"] == ["free_oscillation"]
+    assert saved["stage_cut"] == {"stage": "validation_step",
+                                  "reason": "stopped by SIGTERM; output set to 0 V",
+                                  "samples": 601, "recorded_s": pytest.approx(0.601),
+                                  "files": ["data/validation_step.partial.csv",
+                                            "data/validation_step.partial.mat"]}
+    assert read_run(out / "data" / "validation_step.partial.csv").time.size == 601
+    assert not (out / "data" / "validation_step.stream.csv").exists()
+    # the provenance of what was written, for whoever reads the folder later
+    assert set(json.loads((out / "data" / "runs.json").read_text())) == {
+        "free_oscillation", "validation_step.partial"}
+    assert marker(out)["stage_cut"]["stage"] == "validation_step"
+
+
+def test_an_exception_carrying_a_partial_run_keeps_it_even_without_a_bench(tmp_path):
+    from flexlab.rigs.interrupts import Interrupted
+
+    out = tmp_path / "out"
+    folder = OutputFolder(out, lab="demo")
+    exc = Interrupted(signal.SIGHUP)
+    exc.run = small_run(50)
+    exc.run.meta["stage"] = "first"
+    with pytest.raises(Interrupted):
+        with folder:
+            raise exc
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["error"] == "interrupted by SIGHUP" and saved["stages_written"] == []
+    assert saved["stage_cut"]["stage"] == "first" and saved["stage_cut"]["samples"] == 50
+
+
+def test_a_killed_run_s_stream_is_kept_with_its_result_by_the_next_run(tmp_path):
+    out = tmp_path / "out"
+    folder = OutputFolder(out, lab="demo")
+    folder.open()
+    folder.stage_written("first", small_run())
+    folder.stream_file("second").write_text("time_s,theta_rad\n0,0\n0.001,0.1\n")
+    folder._lock.release()  # what a kill -9 leaves: the marker in state "running"
+    notes, note = notes_list()
+    write_one(out, notify=note)
+    kept = next((out / EARLIER).iterdir())
+    assert kept.name.endswith("-interrupted")
+    assert (kept / "data" / "second.stream.csv").read_text().endswith("0.001,0.1\n")
+    assert not (out / "data" / "second.stream.csv").exists()

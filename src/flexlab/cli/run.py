@@ -154,7 +154,8 @@ def cmd_run(args) -> int:
         print(f"flexlab: error: {exc}{during}; {kept_in(folder)}", file=sys.stderr)
         return EXIT_USAGE
     r = result.results
-    lines = [f"{lab.title} lab on the {r['rig'].get('kind', '?')} rig (seed {args.seed})",
+    seed = f" (seed {args.seed})" if args.rig == "virtual" else ""
+    lines = [f"{lab.title} lab on the {r['rig'].get('kind', '?')} rig{seed}",
              *lab.summary_lines(r), f"wrote {paths['report']}"]
     emit(args, {"out": str(args.out), **{k: str(v) for k, v in paths.items()}, **r},
          "\n".join(lines))

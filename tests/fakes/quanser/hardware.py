@@ -406,7 +406,8 @@ class HIL:
         card.sampled = card.stepped = 0
         card.stopped_task = False
         bench.event("task_start", {"clock": int(clock), "frequency": float(frequency),
-                                   "buffer": task.size})
+                                   "buffer": task.size,
+                                   "steps_asked": len(bench.person.asked)})  # for the tests
 
     def task_read(self, task, num_samples, analog_buffer, encoder_buffer, digital_buffer,
                   other_buffer):
