@@ -32,7 +32,7 @@ from flexlab.errors import DataError, RigError
 from flexlab.params.catalog import FLEXGAGE_BEAM
 
 __all__ = ["EncoderCalibration", "GaugeCalibration", "calibrate_gauge",
-           "calibrate_load_cart_encoder"]
+           "calibrate_load_cart_encoder", "load_cart_encoder_stage"]
 
 
 @dataclass(frozen=True)
@@ -190,3 +190,28 @@ def calibrate_gauge(rig, *, prompter: Prompter | None = None, tip_mm: float = 30
     cal = GaugeCalibration(float(tip), L, v_rest, v_held, float(k), float(g.rad_per_V))
     return cal, replace(w, gauge=replace(g, rad_per_V=float(f"{k:.4g}"), offset_V=
                                          float(f"{v_rest:.4g}")))
+
+
+def load_cart_encoder_stage(rig, bench: LabBench) -> dict[str, Any] | None:
+    """Lab 004's ruler experiment as a stage of the lab, on a rig that can be recalibrated.
+
+    On a real rig (one with ``recalibrate``) and with a person to ask, the load cart's
+    encoder gain is measured (:func:`calibrate_load_cart_encoder`) and the rig uses it
+    from then on.  Returns what results.json records (``calibrated``, the gain in
+    um/count, and the measurement or why the wiring's gain stays), or ``None`` on the
+    virtual rig, whose sensors are exact.  A slip of the hand (a cart not held still) is
+    recorded, not fatal: the lab goes on with the wiring's gain.
+    """
+    if not hasattr(rig, "recalibrate"):
+        return None
+    wired = rig.wiring.encoder("x_2").m_per_count * 1e6
+    if not bench.has_person:
+        return {"calibrated": False, "um_per_count": wired,
+                "reason": "no one to hold the carts and read the ruler: the wiring's gain used"}
+    try:
+        cal, wiring = calibrate_load_cart_encoder(rig, bench=bench)
+    except DataError as exc:
+        return {"calibrated": False, "um_per_count": wired,
+                "reason": f"{exc}; the wiring's gain used"}
+    rig.recalibrate(wiring)
+    return {"calibrated": True, **cal.to_dict()}

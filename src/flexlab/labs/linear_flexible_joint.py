@@ -29,12 +29,13 @@ import numpy as np
 
 from flexlab.analysis.specs import Spec
 from flexlab.bench import steps
+from flexlab.bench.calibration import load_cart_encoder_stage
 from flexlab.bench.session import LabBench
 from flexlab.control.integral import INTEGRATORS, IntegralStateFeedback
 from flexlab.control.state_feedback import OpenLoop
 from flexlab.design.lqi import lqi
 from flexlab.design.lqr import diagonal_weights, lqr
-from flexlab.errors import DataError, DesignError
+from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
@@ -457,25 +458,6 @@ def _identify(rig: Rig, config: LinearFlexibleJointConfig, base_params: Paramete
                               kind="translational", details=details)
 
 
-def _calibrate_encoder(rig: Rig, bench: LabBench) -> dict[str, Any] | None:
-    """On a real rig with a person: the load cart's encoder gain from a ruler, used from now
-    on (the rig recalibrated); what was measured, or why the wiring's gain stays."""
-    if not hasattr(rig, "recalibrate"):
-        return None  # the virtual rig's sensors are exact
-    if not bench.has_person:
-        return {"calibrated": False, "um_per_count": rig.wiring.encoder("x_2").m_per_count * 1e6,
-                "reason": "no one to hold the carts and read the ruler: the wiring's gain used"}
-    from flexlab.bench.calibration import calibrate_load_cart_encoder
-
-    try:
-        cal, wiring = calibrate_load_cart_encoder(rig, bench=bench)
-    except DataError as exc:  # a slip of the hand must not end the lab: say so
-        return {"calibrated": False, "um_per_count": rig.wiring.encoder("x_2").m_per_count * 1e6,
-                "reason": f"{exc}; the wiring's gain used"}
-    rig.recalibrate(wiring)
-    return {"calibrated": True, **cal.to_dict()}
-
-
 def run_lab(*, config: LinearFlexibleJointConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
             progress: Callable[[str], None] | None = None,
@@ -496,7 +478,7 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
 
     if hasattr(rig, "recalibrate"):
         say("load-cart encoder gain: both carts slid together along a ruler")
-    encoder = _calibrate_encoder(rig, bench)
+    encoder = load_cart_encoder_stage(rig, bench)
 
     say("free response: motorized cart clamped, load cart released from a compressed spring")
     ident = _identify(rig, config, base_params, bench)

@@ -57,12 +57,10 @@ import json
 import os
 import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from flexlab import __version__
 from flexlab.errors import OutputError
 from flexlab.fileio import (
     TEMP_FILE_PATTERN,
@@ -79,6 +77,7 @@ from flexlab.report.folder_checks import (
     read_marker,
     stale_temporary_folders,
 )
+from flexlab.report.output_manifest import DEFAULT_REQUIRED_BYTES, Manifest, OutputPlan
 from flexlab.rigs.interrupts import interruption
 
 __all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "RESERVE", "OutputFolder",
@@ -91,67 +90,7 @@ EARLIER = "earlier-runs"
 #: Space held from the start of a run and given back when a write fails, so that the
 #: record of the failure (marker, results.json) still fits on a disk that filled up.
 RESERVE_BYTES = 1_000_000
-#: A lab run writes 8 to 20 MB (data as CSV and MAT, figures, report); twice the largest.
-DEFAULT_REQUIRED_BYTES = 40_000_000
 _STAGE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-
-
-@dataclass(frozen=True)
-class OutputPlan:
-    """What a run into a folder will do, found by :meth:`OutputFolder.check`.
-
-    Attributes
-    ----------
-    path : Path
-        The folder (absolute).
-    state : str
-        ``"new"`` (it will be created), ``"empty"``, ``"earlier result"`` or
-        ``"interrupted result"`` (an earlier run was killed while writing).
-    earlier_lab : str or None
-        The lab of the earlier result.
-    keep_earlier_in : Path or None
-        Where the earlier result will be kept.
-    notes : tuple of str
-        What the user should know (temporary folders of interrupted older runs).
-    free_bytes, required_bytes : int
-        Free space on the folder's disk and what a run needs.
-    """
-
-    path: Path
-    state: str
-    earlier_lab: str | None = None
-    keep_earlier_in: Path | None = None
-    notes: tuple[str, ...] = ()
-    free_bytes: int = 0
-    required_bytes: int = DEFAULT_REQUIRED_BYTES
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain description."""
-        return {"path": str(self.path), "state": self.state, "earlier_lab": self.earlier_lab,
-                "keep_earlier_in": None if self.keep_earlier_in is None else
-                str(self.keep_earlier_in), "notes": list(self.notes),
-                "free_bytes": self.free_bytes, "required_bytes": self.required_bytes}
-
-
-@dataclass
-class _Manifest:
-    lab: str | None
-    started_utc: str
-    state: str = "running"
-    files: list[str] = field(default_factory=list)
-    stages: list[str] = field(default_factory=list)
-    failures: list[dict[str, str]] = field(default_factory=list)
-    earlier_runs: list[str] = field(default_factory=list)
-    finished_utc: str | None = None
-    cut: dict[str, Any] | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"flexlab_output": 1, "kind": "lab-run", "lab": self.lab,
-                "flexlab_version": __version__, "pid": os.getpid(),
-                "started_utc": self.started_utc, "finished_utc": self.finished_utc,
-                "state": self.state, "stages": self.stages, "files": self.files,
-                "failures": self.failures, "earlier_runs": self.earlier_runs,
-                "stage_cut": self.cut}
 
 
 class OutputFolder:
@@ -207,7 +146,7 @@ class OutputFolder:
         self._done = False
         self._results: dict[str, Any] | None = None
         self._metas: dict[str, Any] = {}  # provenance of each stage written
-        self._manifest = _Manifest(lab=lab, started_utc=_now())
+        self._manifest = Manifest(lab=lab, started_utc=_now())
         self.plan: OutputPlan | None = None
 
     # --- checks -------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """The rotary flexible link on a Quanser board: :class:`flexlab.rigs.hil.HILRig` with its wiring.
 
-Kept for the link lab's ``real_rig_factory``; new code uses :mod:`flexlab.rigs.hil`
-directly (:func:`flexlab.rigs.hil.hil_rig_factory` builds a rig from a wiring file).
+The name flexlab 0.1.0 gave the link's real rig, kept for code that uses it.  The labs
+build their rig through their contract (``lab.real_rig_factory(wiring, prompter=...)``,
+:func:`flexlab.rigs.hil.hil_rig_factory`).
 """
 
 from __future__ import annotations

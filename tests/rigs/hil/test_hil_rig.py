@@ -76,7 +76,7 @@ def test_the_board_clock_paces_the_loop_one_read_one_reload_one_write_per_sample
     assert len(reads) == 500 and all(a[1] == 1 for a in reads)  # one sample per task_read
     assert len(reloads) == 1 + 500  # one after the setup, then one per sample
     start = next(d for _, n, d in bench.events if n == "task_start")
-    assert start == {"clock": 0, "frequency": 1000.0, "buffer": 100}
+    assert start == {"clock": 0, "frequency": 1000.0, "buffer": 100, "steps_asked": 0}
     writes = [v for _, _, v in bench.motor_writes]
     assert len(writes) == 1 + 500 + 1 and writes[201:501] == [1.0] * 300  # open, run, close
     assert run["theta"][-1] > 0.05  # the servo turned counter-clockwise for +1 V
