@@ -26,8 +26,9 @@ def motor_stage(lab: str, what: str, *, duration_s: float | None = None) -> Step
     """A stage in which the motor drives the plant: hands and cables clear."""
     mover = _MOVER.get(lab, "motor")
     length = f" for {duration_s:g} s" if duration_s else ""
-    start = ("Centre both carts on the track; " if lab == "linear-flexible-joint" else "")
-    return Step("stage.motor", f"{what}: the {mover} will move{length}. {start}Keep hands and "
+    start = ("Centre both carts on the track, then keep" if lab == "linear-flexible-joint"
+             else "Keep")
+    return Step("stage.motor", f"{what}: the {mover} will move{length}. {start} hands and "
                 "cables clear of it, then press Enter to start.", moves_motor=True,
                 data={"lab": lab, "what": what, "duration_s": duration_s})
 

@@ -151,7 +151,7 @@ def _rest(ctx: ReportContext, n: int) -> None:
             "The experimental shape uses the measured frequency in eq. 1.26 for βL: a unit "
             "whose mode lies below the catalogue beam's has a smaller βL, and its node moves "
             "towards the tip. The nodes seen by eye on the rig include the hub's rotation "
-            "(the hub is free, not clamped); with no nodes typed in, that column is empty.")
+            "(the hub is free, not clamped); with no nodes typed in, that column says n/a.")
     elif modes.shapes:
         f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
                         caption="Theoretical shape (eq. 1.25) and the virtual rig's deflection "
