@@ -86,6 +86,12 @@ def d(tmp_path_factory) -> Path:
     (root / "thesis" / "chapter1.tex").write_text("precious")
     (root / "a_file").write_text("x")
     (root / "dangling").symlink_to(root / "nowhere")
+    (root / "joint-results.json").write_text(json.dumps(
+        {"lab": JOINT, "design": {"K": [27.5, -12.5, 2.69, 1.73]}}))
+    (root / "no-gain.json").write_text(json.dumps({"lab": LINK}))
+    (root / "bad.toml").write_text("[parameters.Ks\nuniform = [1, 2]\n")
+    (root / "unknown.toml").write_text("[parameters.stiffness]\nuniform = [1, 2]\n")
+    (root / "reversed.toml").write_text("[parameters.Ks]\nuniform = [2, 1]\n")
     return root
 
 
@@ -256,6 +262,87 @@ CASES = [
     ("out dangling", ["run", LINK, "--out", "{d}/dangling"], "is a broken symbolic link"),
     ("out holds results.json", ["run", LINK, "--out", "{d}/thesis"],
      "is not empty and holds no earlier flexlab results"),
+    # robustness: the lab, the gain or its results.json, the study, where it runs
+    ("robustness unknown lab", ["robustness", "--lab", "nope", "--runs", "2"],
+     "flexlab: error: unknown lab 'nope'; available: rotary-flexible-link, "
+     "rotary-flexible-joint, linear-flexible-joint (see 'flexlab labs')\n"),
+    ("robustness no runs", ["robustness", "--lab", LINK],
+     "flexlab robustness: error: the following arguments are required: --runs\n"),
+    ("robustness zero runs", ["robustness", "--lab", LINK, "--runs", "0"],
+     "flexlab: error: --runs must be a positive integer; got 0\n"),
+    ("robustness runs text", ["robustness", "--lab", LINK, "--runs", "many"],
+     "flexlab robustness: error: argument --runs: invalid int value: 'many'\n"),
+    ("robustness seed", ["robustness", "--lab", LINK, "--runs", "2", "--seed", "-1"],
+     "flexlab: error: --seed must be a whole number from 0 to 9223372036854775807; got -1\n"),
+    ("robustness gain length", ["robustness", "--lab", LINK, "--runs", "2", "--gain", "1,2,3"],
+     "flexlab: error: the gain needs 4 finite entries (theta, alpha, theta_dot, alpha_dot); "
+     "got [1, 2, 3]\n"),
+    ("robustness cart gain length", ["robustness", "--lab", CART, "--runs", "2", "--gain",
+                                     "1,2,3,4,5,6"],
+     "flexlab: error: the gain needs 4 finite entries (x_c, x_2, x_c_dot, x_2_dot), or 5 with "
+     "the integral gain Ki last; got [1, 2, 3, 4, 5, 6]\n"),
+    ("robustness gain nan", ["robustness", "--lab", JOINT, "--runs", "2", "--gain", "nan,1,1,1"],
+     "flexlab: error: the gain needs 4 finite entries (theta, alpha, theta_dot, alpha_dot); "
+     "got [nan, 1, 1, 1]\n"),
+    ("robustness gain text", ["robustness", "--lab", LINK, "--runs", "2", "--gain", "1,x,3,4"],
+     "flexlab: error: --gain expects comma-separated numbers (e.g. 400,1000,3,0); got "
+     "'1,x,3,4'\n"),
+    ("robustness gain and from", ["robustness", "--lab", LINK, "--runs", "2", "--gain",
+                                  "1,2,3,4", "--from", "{d}/joint-results.json"],
+     "flexlab robustness: error: argument --from: not allowed with argument --gain\n"),
+    ("robustness results missing", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                    "{d}/no-results.json"],
+     "flexlab: error: no results file '{d}/no-results.json'\n"),
+    ("robustness results without gain", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                         "{d}/no-gain.json"],
+     "flexlab: error: '{d}/no-gain.json' is not a lab's results.json with a design gain "
+     "(design.K): it has no 'design' entry\n"),
+    ("robustness results of a folder", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                        "{d}/thesis"],
+     "flexlab: error: '{d}/thesis' is a folder; give its results.json\n"),
+    ("robustness results of another lab", ["robustness", "--lab", LINK, "--runs", "2",
+                                           "--from", "{d}/joint-results.json"],
+     "flexlab: error: --from {d}/joint-results.json holds a result of rotary-flexible-joint, "
+     "not of rotary-flexible-link; give --lab rotary-flexible-joint or a results.json of "
+     "rotary-flexible-link\n"),
+    ("robustness set with a gain", ["robustness", "--lab", LINK, "--runs", "2", "--gain",
+                                    "1,2,3,4", "--set", "Ks=1.2"],
+     "flexlab: error: --set changes the model the lab's default design is made on; with "
+     "--gain or --from there is no design to make\n"),
+    ("robustness TOML malformed", ["robustness", "--lab", LINK, "--runs", "2",
+                                   "--distributions", "{d}/bad.toml"],
+     "flexlab: error: cannot read the distributions file '{d}/bad.toml': "),
+    ("robustness TOML missing", ["robustness", "--lab", LINK, "--runs", "2",
+                                 "--distributions", "{d}/none.toml"],
+     "flexlab: error: no distributions file '{d}/none.toml'\n"),
+    ("robustness TOML parameter", ["robustness", "--lab", JOINT, "--runs", "2",
+                                   "--distributions", "{d}/unknown.toml"],
+     "flexlab: error: unknown twin parameter 'stiffness'; known: "),
+    ("robustness TOML reversed", ["robustness", "--lab", LINK, "--runs", "2",
+                                  "--distributions", "{d}/reversed.toml"],
+     "flexlab: error: parameter Ks: uniform [2, 1] is not a distribution (uniform needs "
+     "low < high, normal a sd >= 0)\n"),
+    ("robustness cart partial", ["robustness", "--lab", CART, "--runs", "2", "--partial"],
+     "flexlab: error: the linear flexible joint has no partial-state feedback stage\n"),
+    ("robustness dask and scheduler", ["robustness", "--lab", LINK, "--runs", "2", "--dask",
+                                       "--scheduler", "tcp://127.0.0.1:1"],
+     "flexlab robustness: error: argument --scheduler: not allowed with argument --dask\n"),
+    ("robustness scheduler scheme", ["robustness", "--lab", JOINT, "--runs", "2", "--gain",
+                                     "27.5,-12.5,2.69,1.73", "--scheduler", "nonsense://x"],
+     "flexlab: error: cannot reach the Dask scheduler 'nonsense://x': unknown address scheme "
+     "'nonsense'"),
+    ("robustness scheduler unreachable", ["robustness", "--lab", JOINT, "--runs", "2", "--gain",
+                                          "27.5,-12.5,2.69,1.73", "--scheduler",
+                                          "tcp://127.0.0.1:1"],
+     "flexlab: error: cannot reach the Dask scheduler 'tcp://127.0.0.1:1': Timed out trying "
+     "to connect to tcp://127.0.0.1:1 after 10 s\n"),
+    ("robustness out holds results.json", ["robustness", "--lab", JOINT, "--runs", "2",
+                                           "--out", "{d}/thesis"],
+     "is not empty and holds no earlier flexlab results"),
+    ("robustness out is a file", ["robustness", "--lab", JOINT, "--runs", "2", "--out",
+                                  "{d}/a_file"],
+     "flexlab: error: output path {d}/a_file exists and is not a folder; choose another --out "
+     "(nothing was written)\n"),
     # tune
     ("tune seed", ["tune", "--lab", LINK, "--seed", "-3"], "--seed must be a whole number"),
     ("tune plot folder", ["tune", "--lab", LINK, "--sweep", "q2", "--plot",
@@ -264,7 +351,7 @@ CASES = [
 
 #: Cases also run through the installed command: C libraries could print there.
 SUBPROCESS = ("Ks huge", "near 1e300", "gain 1e300", "weight 1e300", "NPZ objects",
-              "negative seed")
+              "negative seed", "robustness results of another lab")
 
 
 def _argv(argv, d):
@@ -293,7 +380,7 @@ def test_bad_input_is_one_line_and_exit_2(name, argv, fragment, d, capsys, monke
     assert code == 2, err
     assert out == ""
     assert err.count("\n") == 1 and err.startswith("flexlab"), err
-    assert fragment in err, err
+    assert fragment.replace("{d}", str(d)) in err, err
     assert "Traceback" not in err and "Exception ignored" not in err
     after = sorted(p.relative_to(d).as_posix() for p in d.rglob("*"))
     assert after == before  # nothing written, nothing removed
@@ -309,7 +396,8 @@ def test_through_the_command_stderr_is_one_line_and_stdout_clean(name, d):
                           timeout=300)
     assert proc.returncode == 2
     assert proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and fragment in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert fragment.replace("{d}", str(d)) in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr
 
 

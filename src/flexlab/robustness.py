@@ -1,7 +1,8 @@
 """Robustness of a design over the plant's uncertainty: a Monte Carlo study on the twins.
 
 A study runs the lab's tracking experiment (full- or partial-state feedback with the
-lab's velocity estimates, setpoint, limits and specifications) with one gain on many
+lab's velocity estimates, setpoint, limits and specifications, and the integral action
+of a lab that has one) with one gain on many
 twin units, each a unit the lab's twin could be: run ``i`` of a study with seed ``s``
 is the twin unit of seed ``s + i`` (``flexlab run LAB --seed s+i`` meets the same
 unit), with its drawn true parameters -- or, with a user's distributions, those
@@ -22,10 +23,11 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,30 +37,41 @@ import numpy as np
 from flexlab.errors import DataError, DesignError, MissingDependencyError, ParameterError
 
 __all__ = ["ChunkTask", "RobustnessResult", "default_gain", "gain_from_results",
-           "load_distributions", "robustness_labs", "run_robustness", "simulate_chunk"]
+           "load_distributions", "robustness_labs", "run_robustness", "simulate_chunk",
+           "study_lab"]
 
 #: Runs per chunk: one compiled batch (and one Dask task).
 CHUNK_RUNS = 500
 _DIST_KINDS = ("uniform", "normal", "value")
 
 
-def _lab(lab_id: str):
-    """The lab (through the registry); one whose tracking controller has no linear form
-    cannot be studied on the compiled twin."""
+def study_lab(lab_id: str):
+    """The lab of a study (through the registry), refused when its tracking controller
+    has no linear form (it cannot run on the compiled twin).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown lab; :class:`DesignError` for one that cannot be studied.
+
+    Examples
+    --------
+    >>> study_lab("rotary-flexible-joint").id
+    'rotary-flexible-joint'
+    """
     from flexlab.labs.registry import load_lab
-    from flexlab.rigs.loop import linear_form_of
 
     lab = load_lab(lab_id)
-    setup = lab.config_type().tracking_setup()
-    n = int(round(setup.duration_s / 1e-3))
-    model = lab.linear_model(lab.nominal_parameters())
-    probe = lab.runtime_controller(np.zeros(model.n_states), setup.setpoint_samples(1e-3),
-                                   sample_time_s=1e-3)
-    if linear_form_of(probe, n) is None:
-        raise DesignError(f"a robustness study runs the lab's tracking controller compiled, "
-                          f"which needs it in linear form; {lab.id}'s is not linear (its "
-                          "integrator is conditional or reset at each setpoint step)")
+    _setup(lab, _probe_gain(lab), False)
     return lab
+
+
+def _probe_gain(lab) -> np.ndarray:
+    """A gain of the lab's length (with a nonzero ``Ki`` when it has integral action: its
+    integrator options then decide the controller's form)."""
+    n = lab.linear_model(lab.nominal_parameters()).n_states
+    return np.append(np.zeros(n), 1.0) if _has_integral(lab) else np.zeros(n)
+
 
 
 def robustness_labs() -> tuple[str, ...]:
@@ -69,11 +82,45 @@ def robustness_labs() -> tuple[str, ...]:
     out = []
     for lab_id in LABS:
         try:
-            _lab(lab_id)
+            study_lab(lab_id)
         except FlexlabError:
             continue
         out.append(lab_id)
     return tuple(out)
+
+
+def _has_integral(lab) -> bool:
+    """Whether the lab's tracking controller takes an integral gain (the cart's LQI)."""
+    try:
+        lab.runtime_controller(np.zeros(lab.linear_model(lab.nominal_parameters()).n_states),
+                               np.zeros(1), sample_time_s=1e-3, integral_gain=1.0)
+    except DesignError:
+        return False
+    return True
+
+
+def split_gain(lab, gain: Sequence[float]) -> tuple[np.ndarray, float]:
+    """``(K, Ki)`` of a study's gain: ``K`` on the lab's states, then, for a lab with
+    integral action, optionally its integral gain ``Ki`` (0 without: no integral).
+
+    Raises
+    ------
+    DesignError
+        For a gain of the wrong length or with entries that are not finite.
+    """
+    states = lab.linear_model(lab.nominal_parameters()).states
+    n = len(states)
+    K = np.asarray(gain, dtype=float).ravel()
+    integral = _has_integral(lab)
+    if not (K.size == n or (integral and K.size == n + 1)) or not np.all(np.isfinite(K)):
+        more = f", or {n + 1} with the integral gain Ki last" if integral else ""
+        raise DesignError(f"the gain needs {n} finite entries ({', '.join(states)}){more}; "
+                          f"got {_shown(np.asarray(gain, dtype=float).ravel())}")
+    return K[:n].copy(), float(K[n]) if K.size > n else 0.0
+
+
+def _shown(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
 # --- inputs -------------------------------------------------------------------------------------
@@ -115,7 +162,7 @@ def load_distributions(path: str | Path, lab: str) -> dict[str, dict[str, Any]]:
 
 def check_distributions(dists: Mapping[str, Any], lab: str) -> dict[str, dict[str, Any]]:
     """Validate ``{name: {kind: args}}`` for ``lab``'s twin (see :func:`load_distributions`)."""
-    cls = type(_lab(lab).draw_twin_parameters(0))
+    cls = type(study_lab(lab).draw_twin_parameters(0))
     scalar = {f.name for f in dataclasses.fields(cls)
               if f.name not in ("seed", "zeta", "encoder_phase")}
     if not isinstance(dists, Mapping) or not dists:
@@ -146,27 +193,58 @@ def check_distributions(dists: Mapping[str, Any], lab: str) -> dict[str, dict[st
 
 
 def gain_from_results(path: str | Path) -> tuple[str, np.ndarray]:
-    """The lab and the design gain ``K`` a lab run wrote into its results.json."""
+    """The lab and the final design gain a lab run wrote into its results.json.
+
+    That is ``design.K``, or, for a lab whose run ends with an LQI
+    (``lqi_design``), its ``K`` with ``Ki`` appended (see :func:`split_gain`).
+
+    Raises
+    ------
+    DataError
+        For a missing file or one that is not a lab's results.json with a gain.
+    """
     import json
 
     p = Path(path)
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-        lab, gain = data["lab"], np.asarray(data["design"]["K"], dtype=float).ravel()
+        lab = data["lab"]
+        if not isinstance(lab, str):
+            raise TypeError(f"its lab is {lab!r}")
+        if isinstance(data.get("lqi_design"), dict):
+            li = data["lqi_design"]
+            gain = np.append(np.asarray(li["K"], dtype=float).ravel(), float(li["Ki"]))
+        else:
+            gain = np.asarray(data["design"]["K"], dtype=float).ravel()
     except FileNotFoundError:
         raise DataError(f"no results file {str(p)!r}") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except IsADirectoryError:
+        raise DataError(f"{str(p)!r} is a folder; give its results.json") from None
+    except KeyError as exc:
+        raise DataError(f"{str(p)!r} is not a lab's results.json with a design gain "
+                        f"(design.K): it has no {exc.args[0]!r} entry") from None
+    except (OSError, ValueError, TypeError) as exc:
         raise DataError(f"{str(p)!r} is not a lab's results.json with a design gain "
                         f"(design.K): {exc}") from None
     return lab, gain
 
 
-def default_gain(lab: str) -> tuple[np.ndarray, str]:
-    """The lab's default design on its nominal parameters, and how it was found
-    (``Lab.default_design``, as ``flexlab run`` designs on the identified model)."""
-    contract = _lab(lab)
-    design = contract.default_design(contract.nominal_parameters())
-    return design.gain, f"{design.rule} (on the nominal model)"
+def default_gain(lab: str, params: Mapping[str, float] | None = None
+                 ) -> tuple[np.ndarray, str]:
+    """The lab's default design on its nominal parameters (or ``params``), and how it was
+    found (``Lab.default_design``, as ``flexlab run`` designs on the identified model).
+
+    For a lab whose procedure ends with an LQI, its gain with ``Ki`` appended.
+    """
+    contract = study_lab(lab)
+    design = contract.default_design(contract.nominal_parameters() if params is None
+                                     else params)
+    integral = getattr(design, "lqi", None)
+    on = "the nominal model" if params is None else "the model with the parameters given"
+    if integral is not None:
+        return (np.append(np.asarray(integral.gain, dtype=float).ravel(), float(integral.Ki)),
+                f"LQI of {design.rule} (on {on})")
+    return np.asarray(design.gain, dtype=float).ravel(), f"{design.rule} (on {on})"
 
 
 # --- the runs -----------------------------------------------------------------------------------
@@ -181,6 +259,7 @@ class ChunkTask:
     gain: tuple[float, ...]
     partial: bool
     distributions: Mapping[str, Any] = field(default_factory=dict)
+    integral_gain: float = 0.0
 
 
 def _draw(lab, seed: int, index: int, dists: Mapping[str, Any]):
@@ -201,13 +280,22 @@ def _draw(lab, seed: int, index: int, dists: Mapping[str, Any]):
 
 
 def _setup(lab, gain, partial: bool):
-    """The lab's tracking setup and the controller form of its full/partial-state stage."""
+    """The lab's tracking setup and the controller form of its full/partial-state stage
+    for ``gain`` (``K``, or ``K`` and ``Ki``: :func:`split_gain`)."""
+    from flexlab.rigs.loop import linear_form_of
+
+    K, ki = split_gain(lab, gain)
     setup = lab.config_type().tracking_setup()
     sp = setup.setpoint_samples(1e-3)
-    ctrl = lab.runtime_controller(np.asarray(gain, dtype=float), sp, sample_time_s=1e-3,
-                                  partial=partial)
+    ctrl = lab.runtime_controller(K, sp, sample_time_s=1e-3, partial=partial,
+                                  **({"integral_gain": ki} if ki else {}))
     t = np.arange(sp.size) * 1e-3
-    return setup, t, ctrl.linear_form(sp.size)
+    form = linear_form_of(ctrl, sp.size)
+    if form is None:
+        raise DesignError(f"a robustness study runs the lab's tracking controller compiled, "
+                          f"which needs it in linear form; {lab.id}'s is not linear (its "
+                          "integrator is conditional or reset at each setpoint step)")
+    return setup, t, form
 
 
 def _one_blas_thread():
@@ -229,11 +317,13 @@ def simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
 
 
 def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
+    from flexlab.labs.registry import load_lab
     from flexlab.rigs.compiled import run_twin_batch
     from flexlab.sim.engine import MetricWindows
 
-    lab = _lab(task.lab)
-    setup, t, form = _setup(lab, task.gain, task.partial)
+    lab = load_lab(task.lab)
+    gain = (*task.gain, task.integral_gain) if task.integral_gain else task.gain
+    setup, t, form = _setup(lab, gain, task.partial)
     windows = MetricWindows.from_steps(t, setup.setpoint.steps(setup.duration_s),
                                        band=setup.settling_band,
                                        band_rule=getattr(setup, "band_rule", "step"))
@@ -242,7 +332,8 @@ def _simulate_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
         tp = _draw(lab, task.seed, task.first + i, task.distributions)
         rigs.append(lab.make_virtual_rig(tp.seed, true_parameters=tp))
     res = run_twin_batch(rigs, [form], windows=windows, signal=setup.position.signal,
-                         deflection=setup.deflection.signal, limits=dict(setup.limits.max_abs))
+                         deflection=setup.deflection.signal, limits=dict(setup.limits.max_abs),
+                         derived=setup.derived)
     return {"settling_time_s": res.settling_time_s, "overshoot_percent": res.overshoot_percent,
             setup.deflection_key: res.max_abs_deflection * setup.deflection.scale,
             "max_abs_voltage_V": res.max_abs_voltage_V,
@@ -281,31 +372,46 @@ def _run_local(tasks: list[ChunkTask], workers: int) -> tuple[list[dict], str]:
         return [simulate_chunk(t) for t in tasks], "local (compiled twin)"
 
 
-def _run_tasks(tasks: list[ChunkTask], scheduler: str | None, dask_local: bool,
-               dask_processes: bool, workers: int) -> tuple[list[dict], str]:
-    if scheduler is None and not dask_local:
-        return _run_local(tasks, workers)
+def _dask():
+    """``(Client, LocalCluster)`` of dask.distributed, or a one-line error naming the extra."""
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:
         raise MissingDependencyError("running on a Dask cluster needs dask.distributed: "
                                      "pip install 'flexlab[dask]'") from exc
+    return Client, LocalCluster
+
+
+@contextlib.contextmanager
+def _executor(scheduler: str | None, dask_local: bool, dask_processes: bool, workers: int
+              ) -> Iterator[Callable[[list[ChunkTask]], tuple[list[dict], str]]]:
+    """Where the chunks run: ``run(tasks) -> (parts, description)``; a Dask scheduler is
+    reached (or a local cluster started) on entering, before any chunk runs."""
+    if scheduler is None and not dask_local:
+        yield lambda tasks: _run_local(tasks, workers)
+        return
+    Client, LocalCluster = _dask()
+
+    def on(client, where):
+        return lambda tasks: (client.gather(client.map(simulate_chunk, tasks, pure=False)),
+                              where)
+
     if dask_local:
         import logging
 
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=dask_processes,
                           dashboard_address=None, silence_logs=logging.CRITICAL
                           ) as cluster, Client(cluster) as client:
-            return client.gather(client.map(simulate_chunk, tasks, pure=False)), \
-                f"dask LocalCluster (2 workers, {'processes' if dask_processes else 'threads'})"
+            yield on(client, f"dask LocalCluster (2 workers, "
+                             f"{'processes' if dask_processes else 'threads'})")
+        return
     try:
         client = Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise MissingDependencyError(f"cannot reach the Dask scheduler {scheduler!r}: "
-                                     f"{exc}") from None
+                                     f"{' '.join(str(exc).split())}") from None
     with client:
-        return client.gather(client.map(simulate_chunk, tasks, pure=False)), \
-            f"dask scheduler {scheduler}"
+        yield on(client, f"dask scheduler {scheduler}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,6 +430,7 @@ class RobustnessResult:
     stopped_at: np.ndarray
     elapsed_s: float
     scheduler: str
+    integral_gain: float = 0.0
 
     @property
     def pass_fraction(self) -> dict[str, float]:
@@ -370,7 +477,8 @@ class RobustnessResult:
         return json_ready({
             "lab": self.lab, "runs": self.runs, "seed": self.seed,
             "twin_seeds": [self.seed, self.seed + self.runs - 1], "elapsed_s": self.elapsed_s,
-            "scheduler": self.scheduler, "gain": list(self.gain), "design": self.design,
+            "scheduler": self.scheduler, "gain": list(self.gain),
+            "integral_gain": self.integral_gain, "design": self.design,
             "feedback": "partial-state" if self.partial else "full-state",
             "distributions": dict(self.distributions) or "the twin's own parameter draws",
             "pass_fraction": frac, "all_specs_pass_fraction": self.all_pass_fraction,
@@ -379,12 +487,16 @@ class RobustnessResult:
 
 
 def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] | None = None,
+                   design: str | None = None, design_parameters: Mapping[str, float] | None = None,
                    partial: bool = False, distributions: Mapping[str, Any] | None = None,
                    scheduler: str | None = None, dask_local: bool = False,
-                   dask_processes: bool = True, chunk_runs: int = CHUNK_RUNS,
+                   dask_processes: bool = True, chunk_runs: int | None = None,
                    workers: int | None = None,
                    progress: Callable[[str], None] | None = None) -> RobustnessResult:
     """Run a robustness study (see the module doc).
+
+    Every input is checked, and a Dask scheduler reached, before the lab's default
+    design is made and before any twin runs.
 
     Parameters
     ----------
@@ -395,7 +507,13 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     seed : int
         The first unit's twin seed.
     gain : sequence of float, optional
-        ``K`` on ``[theta, alpha, theta_dot, alpha_dot]``; default :func:`default_gain`.
+        ``K`` on the lab's states (``[theta, alpha, theta_dot, alpha_dot]``), for a lab
+        with integral action optionally followed by ``Ki`` (:func:`split_gain`);
+        default :func:`default_gain`.
+    design : str, optional
+        How ``gain`` was found, for the report (default ``"given"``).
+    design_parameters : mapping, optional
+        The model parameters the default design is made on (default the nominal ones).
     partial : bool
         Partial-state feedback instead of full-state.
     distributions : mapping, optional
@@ -406,8 +524,9 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
         Run the chunks on a two-worker Dask ``LocalCluster``.
     dask_processes : bool
         The local cluster's workers are processes (else threads of this process).
-    chunk_runs : int
-        Runs per chunk.
+    chunk_runs : int, optional
+        Runs per chunk (default :data:`CHUNK_RUNS`; on a Dask cluster at most an eighth
+        of the study, so that every worker gets some).
     workers : int, optional
         Local worker processes (default 1: this process, whose batches use every core);
         the numbers do not depend on it.
@@ -417,35 +536,41 @@ def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] 
     Raises
     ------
     DesignError
-        For a lab without a linear tracking controller, a bad gain or a bad count.
+        For a lab without a linear tracking controller, a bad gain or a bad count;
+        :class:`ParameterError` for a bad seed or distribution;
+        :class:`MissingDependencyError` without dask.distributed or a reachable scheduler.
     """
+    from flexlab.preflight import MAX_SEED, check_seed
+
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
-    contract = _lab(lab)
+    contract = study_lab(lab)
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise DesignError(f"--runs must be a positive integer; got {runs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise DesignError(f"--seed must be a non-negative integer; got {seed!r}")
+    seed = check_seed(seed)
+    if seed + runs - 1 > MAX_SEED:
+        raise ParameterError(f"--seed {seed} with --runs {runs} goes beyond the last twin seed "
+                             f"{MAX_SEED}; give a smaller --seed or fewer --runs")
     dists = check_distributions(distributions, lab) if distributions else {}
-    if gain is None:
-        say("designing the lab's default controller on the nominal model")
-        K, design = default_gain(lab)
-    else:
-        K, design = np.asarray(gain, dtype=float).ravel(), "given"
-        states = contract.linear_model(contract.nominal_parameters()).states
-        if K.size != len(states) or not np.all(np.isfinite(K)):
-            raise DesignError(f"the gain needs {len(states)} finite entries "
-                              f"({', '.join(states)}); got {list(np.asarray(gain).ravel())}")
-    step = max(1, int(chunk_runs))
-    tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
-                       bool(partial), dists) for i in range(0, runs, step)]
-    say(f"{runs} twin units in {len(tasks)} chunks")
-    if workers is None:
-        workers = 1
-    parts, where = _run_tasks(tasks, scheduler, dask_local, dask_processes, int(workers))
+    # the gain (or the stage, for the default design) and the form, before anything runs
+    _setup(contract, _probe_gain(contract) if gain is None else gain, bool(partial))
+    if scheduler is not None or dask_local:
+        _dask()
+    with _executor(scheduler, dask_local, dask_processes, int(workers or 1)) as run:
+        if gain is None:
+            say("designing the lab's default controller on the nominal model")
+            gain, design = default_gain(lab, design_parameters)
+            _setup(contract, gain, bool(partial))
+        K, ki = split_gain(contract, gain)
+        step = max(1, int(chunk_runs) if chunk_runs is not None else CHUNK_RUNS
+                   if scheduler is None and not dask_local else min(CHUNK_RUNS, -(-runs // 8)))
+        tasks = [ChunkTask(lab, int(seed), i, min(step, runs - i), tuple(float(v) for v in K),
+                           bool(partial), dists, ki) for i in range(0, runs, step)]
+        say(f"{runs} twin units in {len(tasks)} chunks")
+        parts, where = run(tasks)
     values = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     stopped = values.pop("stopped_at")
-    return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K), design,
-                            bool(partial), dists,
+    return RobustnessResult(lab, int(runs), int(seed), tuple(float(v) for v in K),
+                            design or "given", bool(partial), dists,
                             tuple(contract.config_type().tracking_setup().specs), values, stopped,
-                            time.perf_counter() - t0, where)
+                            time.perf_counter() - t0, where, ki)

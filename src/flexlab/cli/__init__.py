@@ -9,7 +9,8 @@ The package: :mod:`~flexlab.cli.app` (the entry point and the parser),
 :mod:`~flexlab.cli.common` (shared helpers), and one module per command family, each
 adding its own sub-parsers (:mod:`~flexlab.cli.info`, :mod:`~flexlab.cli.design`,
 :mod:`~flexlab.cli.identify`, :mod:`~flexlab.cli.vibration`, :mod:`~flexlab.cli.run`,
-:mod:`~flexlab.cli.tune`).  Nothing outside this package imports from it.
+:mod:`~flexlab.cli.tune`, :mod:`~flexlab.cli.robustness`).  Nothing outside this package
+imports from it.
 """
 
 from flexlab.cli.app import EXIT_INTERRUPTED, EXIT_USAGE, build_parser, main

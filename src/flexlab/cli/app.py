@@ -7,14 +7,14 @@ import sys
 from collections.abc import Sequence
 
 from flexlab import __version__
-from flexlab.cli import design, export, identify, info, run, studio, tune, vibration
+from flexlab.cli import design, export, identify, info, robustness, run, studio, tune, vibration
 from flexlab.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, join_number_lists
 from flexlab.errors import FlexlabError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
 
 #: The command families, in the order ``flexlab --help`` lists them.
-FAMILIES = (info, design, identify, vibration, run, tune, export, studio)
+FAMILIES = (info, design, identify, vibration, run, tune, robustness, export, studio)
 
 
 def build_parser() -> argparse.ArgumentParser:

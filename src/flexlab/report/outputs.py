@@ -401,6 +401,34 @@ class OutputFolder:
         self._write_marker()
         return self.path / "report.html"
 
+    def write_file(self, name: str, text: str) -> Path:
+        """Write one file of the result at the folder's top (``robustness.json``), whole
+        or not at all, and list it in the marker.
+
+        Raises
+        ------
+        OutputError
+            The file could not be written; the files written before are kept.
+        ValueError
+            ``name`` is not a plain file name, or one the folder keeps for itself.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> folder = OutputFolder(Path(tempfile.mkdtemp()) / "study", lab="demo")
+        >>> with folder:
+        ...     path = folder.write_file("study.json", "{}\\n")
+        >>> path.read_text(), read_marker(folder.path / MARKER)["files"]
+        ('{}\\n', ['study.json'])
+        """
+        if not _STAGE_NAME.fullmatch(name) or name in (MARKER, LOCK, RESERVE, EARLIER):
+            raise ValueError(f"{name!r} is not a plain file name of a result")
+        self._begin()
+        target = self.path / name
+        self._write(name, lambda: atomic_write(target, lambda f: f.write(text)))
+        self._write_marker()
+        return target
+
     def write_lab_result(self, result, *, options=None) -> dict[str, Path]:
         """Write a finished ``LabResult``: results.json, the stages not written yet, the
         runs' provenance (``data/runs.json``), the report (and ``report.pdf``).

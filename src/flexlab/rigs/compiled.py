@@ -145,7 +145,7 @@ def _state(rig: Any) -> np.ndarray:
 
 
 _NO_METRICS = MetricArrays(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
-                           np.zeros(0), np.zeros(0), 0, -1)
+                           np.zeros(0), np.zeros(0), 0, -1, -1)
 
 
 def run_on_twin(rig: Any, form: LinearControllerForm, n_samples: int,
@@ -252,13 +252,16 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
                    windows: MetricWindows, signal: str, deflection: str | None,
                    limits: Mapping[str, float] | None = None, experiment: str = "closed_loop",
                    prepare_options: Mapping[str, Any] | None = None,
-                   pairs: tuple[Sequence[int], Sequence[int]] | None = None) -> TwinBatchResult:
+                   pairs: tuple[Sequence[int], Sequence[int]] | None = None,
+                   derived: Mapping[str, tuple[str, str]] | None = None) -> TwinBatchResult:
     """Run every form on every rig (or the given ``(variant, controller)`` pairs), compiled.
 
     Each rig is prepared for ``experiment`` here; its noise (the link's gauge) is the
     stream its next experiment would read, and is left unused.  The metrics are those
     of :func:`~flexlab.analysis.step_metrics.tracking_metrics` on ``signal`` over
-    ``windows``, with ``deflection``'s largest magnitude and the demand's.
+    ``windows``, with ``deflection``'s largest magnitude and the demand's.  A
+    ``deflection`` that is not a reading is one of ``derived`` (``{name: (a, b)}`` for
+    ``name = a - b``, as :class:`~flexlab.tracking.TrackingSetup` has them).
 
     Raises
     ------
@@ -280,8 +283,17 @@ def run_twin_batch(rigs: Sequence[Any], forms: Sequence[LinearControllerForm], *
         v_idx, c_idx = (np.asarray(a, dtype=np.int64) for a in pairs)
     v_idx, c_idx = np.ascontiguousarray(v_idx, np.int64), np.ascontiguousarray(c_idx, np.int64)
     R, W = v_idx.size, windows.start.size
-    M = metric_arrays(windows, names.index(signal),
-                      names.index(deflection) if deflection is not None else -1)
+    defl, ref = -1, -1
+    if deflection is not None:
+        if deflection in names:
+            defl = names.index(deflection)
+        elif deflection in (derived or {}):
+            a, b = derived[deflection]
+            defl, ref = names.index(a), names.index(b)
+        else:
+            raise ValueError(f"the deflection {deflection!r} is neither a reading of the rig "
+                             f"({', '.join(names)}) nor a derived signal")
+    M = metric_arrays(windows, names.index(signal), defl, ref)
     lim = dict(limits or {})
     limit = np.array([float(lim.get(nm, math.inf)) for nm in names]
                      + [float(rigs[0].max_voltage_V)])

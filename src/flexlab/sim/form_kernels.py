@@ -159,7 +159,8 @@ class MetricArrays(NamedTuple):
     ``win (N,)`` the window of each sample (-1: none); per window ``tail`` (first
     sample of the last 10 %), ``final`` and ``size`` of the step, ``band_abs`` (the
     absolute settling band); ``signal``, ``deflection`` the readings measured (index
-    into the rig's readings; ``deflection`` -1 for none).
+    into the rig's readings; ``deflection`` -1 for none); ``deflection_ref`` a reading
+    subtracted from the deflection (-1 for none: the cart's ``dx = x_2 - x_c``).
     """
 
     win: np.ndarray
@@ -169,16 +170,22 @@ class MetricArrays(NamedTuple):
     band_abs: np.ndarray
     signal: int
     deflection: int
+    deflection_ref: int
 
 
-def metric_arrays(windows, signal: int, deflection: int) -> MetricArrays:
-    """:class:`MetricArrays` of a :class:`flexlab.sim.engine.MetricWindows`."""
+def metric_arrays(windows, signal: int, deflection: int, deflection_ref: int = -1
+                  ) -> MetricArrays:
+    """:class:`MetricArrays` of a :class:`flexlab.sim.engine.MetricWindows`.
+
+    The deflection measured is reading ``deflection`` less reading ``deflection_ref``
+    when that is given (``>= 0``).
+    """
     return MetricArrays(np.ascontiguousarray(windows.sample_window(), dtype=np.int64),
                         np.ascontiguousarray(windows.tail, dtype=np.int64),
                         np.ascontiguousarray(windows.final, dtype=float),
                         np.ascontiguousarray(windows.final - windows.initial, dtype=float),
                         np.ascontiguousarray(windows.band_limits(), dtype=float),
-                        int(signal), int(deflection))
+                        int(signal), int(deflection), int(deflection_ref))
 
 
 @jit()
@@ -208,7 +215,10 @@ def metrics_update(M, acc, state, k, readings, u, out, run):  # pragma: no cover
     sgn = 1.0 if M.size[w] > 0 else -1.0
     acc[3] = max(acc[3], sgn * err)
     if M.deflection >= 0:
-        acc[4] = max(acc[4], abs(readings[M.deflection]))
+        d = readings[M.deflection]
+        if M.deflection_ref >= 0:
+            d -= readings[M.deflection_ref]
+        acc[4] = max(acc[4], abs(d))
     acc[5] = max(acc[5], abs(u))
     if k >= M.tail[w]:
         acc[6] += value
