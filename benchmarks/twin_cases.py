@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -179,6 +180,7 @@ def case_robustness(p: Problem, s: Settings) -> list[Row]:
                            local.elapsed_s),
                     note=f"{runs / local.elapsed_s:.0f} runs/s; all specs pass "
                          f"{100 * local.all_pass_fraction:.1f} %"))
+    rows.append(_robustness_command(K, runs, local))
     try:
         import dask.distributed  # noqa: F401
     except ImportError:
@@ -193,6 +195,27 @@ def case_robustness(p: Problem, s: Settings) -> list[Row]:
                         note=f"{runs / d.elapsed_s:.0f} runs/s; numbers identical to local: "
                              f"{same}"))
     return rows
+
+
+def _robustness_command(K, runs: int, local) -> Row:
+    """``flexlab robustness`` in a fresh process (numba cache on disk): the whole command,
+    imports, the study and the report, next to the library's study of the same units."""
+    name = "15 robustness, rotary-flexible-link (per run)"
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = shutil.which("flexlab", path=os.path.dirname(sys.executable)) or "flexlab"
+        argv = [exe, "robustness", "--lab", link_lab.LAB.id,
+                f"--gain={','.join(repr(float(k)) for k in K)}", "--runs", str(runs),
+                "--out", os.path.join(tmp, "study"), "--json"]
+        t0 = time.perf_counter()
+        out = subprocess.run(argv, check=True, capture_output=True, text=True).stdout
+        wall = time.perf_counter() - t0
+    d = json.loads(out)
+    same = d["pass_fraction"] == local.pass_fraction
+    return Row(name, f"flexlab robustness command, {runs} runs (fresh process, report "
+                     "written)", "info", Timing(wall / runs, wall / runs, 1, runs, wall),
+               note=f"{wall:.1f} s wall, of which the study {d['elapsed_s']:.1f} s; pass "
+                    f"fractions equal to the library's: {same}",
+               extra={"wall_s": wall, "study_s": d["elapsed_s"]})
 
 
 def _fresh(code: str, env: dict) -> float:
