@@ -447,7 +447,8 @@ class RobustnessResult:
 
     def worst_cases(self, count: int = 5) -> list[dict[str, Any]]:
         """The units furthest beyond (or closest to) a limit: largest ``value / limit``."""
-        ratio = np.max([np.nan_to_num(self.values[s.metric] / s.limit, nan=np.inf)
+        ratio = np.max([np.nan_to_num(self.values[s.metric] / s.limit, nan=np.inf,
+                                          posinf=np.inf)
                         for s in self.specs], axis=0)
         order = np.argsort(-ratio, kind="stable")[:count]
         out = []
@@ -468,12 +469,11 @@ class RobustnessResult:
         specs = {}
         for s in self.specs:
             v = self.values[s.metric]
-            i = int(np.argmax(np.nan_to_num(v, nan=np.inf)))
+            i = int(np.argmax(np.nan_to_num(v, nan=np.inf, posinf=np.inf)))
             specs[s.key] = {"label": s.label, "metric": s.metric, "limit": s.limit,
                             "unit": s.unit, "pass_fraction": frac[s.key],
                             "worst": float(v[i]), "worst_twin_seed": self.seed + i,
-                            "median": float(np.nanmedian(v)),
-                            "p95": float(np.nanpercentile(v, 95))}
+                            "median": _percentile(v, 50), "p95": _percentile(v, 95)}
         return json_ready({
             "lab": self.lab, "runs": self.runs, "seed": self.seed,
             "twin_seeds": [self.seed, self.seed + self.runs - 1], "elapsed_s": self.elapsed_s,
@@ -484,6 +484,25 @@ class RobustnessResult:
             "pass_fraction": frac, "all_specs_pass_fraction": self.all_pass_fraction,
             "stopped_runs": int(np.sum(self.stopped_at >= 0)), "specs": specs,
             "worst_cases": self.worst_cases()})
+
+
+def _percentile(values: np.ndarray, q: float) -> float:
+    """The ``q`` th percentile of the measured values (NaN left out); it is infinite when
+    it falls among or next to stopped runs' infinite values (numpy's interpolation would
+    give NaN there).
+
+    Examples
+    --------
+    >>> _percentile(np.array([1.0, 2.0, np.inf]), 95), _percentile(np.array([1.0, 3.0]), 50)
+    (inf, 2.0)
+    """
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    if not v.size:
+        return math.nan
+    with np.errstate(invalid="ignore"):
+        p = float(np.percentile(v, q))
+    return math.inf if math.isnan(p) else p
 
 
 def run_robustness(lab: str, *, runs: int, seed: int = 0, gain: Sequence[float] | None = None,

@@ -36,21 +36,29 @@ def _gain(args, lab) -> tuple[list[float] | None, str | None]:
     return gain.tolist(), f"the design of {args.from_results}"
 
 
+def _g(value: Any) -> str:
+    """A JSON-ready number for the terminal (infinities and NaN arrive as text)."""
+    return format(value, ".4g") if isinstance(value, (int, float)) else str(value)
+
+
 def _table(d: dict[str, Any]) -> str:
     """The terminal summary of a study's ``to_dict()``."""
     lines = [f"{d['lab']}: {d['runs']} twin units (twin seeds {d['twin_seeds'][0]} to "
              f"{d['twin_seeds'][1]}), {d['feedback']} feedback",
              f"K = [{', '.join(f'{k:.4g}' for k in d['gain'])}]"
              + (f", Ki = {d['integral_gain']:.4g}" if d["integral_gain"] else ""),
-             f"design: {d['design']}",
-             f"  {'specification':<34} {'limit':>12} {'pass':>8} {'median':>10} "
-             f"{'worst':>10}  worst unit"]
-    for s in d["specs"].values():
-        lines.append(f"  {s['label']:<34} {'<= ' + format(s['limit'], 'g') + ' ' + s['unit']:>12}"
-                     f" {100 * s['pass_fraction']:7.1f}% {s['median']:10.4g} {s['worst']:10.4g}"
-                     f"  seed {s['worst_twin_seed']}")
-    lines.append(f"  {'every specification':<34} {'':>12} "
-                 f"{100 * d['all_specs_pass_fraction']:7.1f}%")
+             f"design: {d['design']}"]
+    specs = list(d["specs"].values())
+    limits = [f"<= {s['limit']:g} {s['unit']}" for s in specs]
+    wl = max(len("every specification"), *(len(s["label"]) for s in specs))
+    wm = max(len("limit"), *(len(x) for x in limits))
+    lines.append(f"  {'specification':<{wl}} {'limit':>{wm}} {'pass':>7} {'median':>10} "
+                 f"{'worst':>10}  worst unit")
+    for s, limit in zip(specs, limits, strict=True):
+        lines.append(f"  {s['label']:<{wl}} {limit:>{wm}} {100 * s['pass_fraction']:6.1f}% "
+                     f"{_g(s['median']):>10} {_g(s['worst']):>10}  seed {s['worst_twin_seed']}")
+    lines.append(f"  {'every specification':<{wl}} {'':>{wm}} "
+                 f"{100 * d['all_specs_pass_fraction']:6.1f}%")
     worst = [w for w in d["worst_cases"] if w["failed"]]
     if worst:
         lines.append("worst cases: " + "; ".join(
@@ -59,7 +67,7 @@ def _table(d: dict[str, Any]) -> str:
     else:
         lines.append(f"every unit passes; the nearest to a limit: seed "
                      f"{d['worst_cases'][0]['twin_seed']} at "
-                     f"{100 * d['worst_cases'][0]['worst_ratio_to_limit']:.0f} % of it")
+                     f"{_g(100 * d['worst_cases'][0]['worst_ratio_to_limit'])} % of it")
     if d["stopped_runs"]:
         lines.append(f"{d['stopped_runs']} runs stopped by a safety limit (they fail every "
                      "specification)")

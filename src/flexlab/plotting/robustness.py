@@ -37,13 +37,15 @@ def histogram_edges(values: np.ndarray, limit: float) -> np.ndarray:
 
 
 def spec_histogram_png(values: np.ndarray, *, limit: float, label: str, unit: str,
-                       dpi: int = 100) -> bytes:
+                       stopped: int = 0, dpi: int = 100) -> bytes:
     """PNG of a histogram of ``values`` with the limit drawn, the units beyond it in red;
-    stopped runs (inf) counted apart, in the title.
+    the infinite values (``stopped`` runs stopped by a safety limit, and e.g. a settling
+    time never reached) counted apart, in the title.
 
     Examples
     --------
-    >>> png = spec_histogram_png(np.array([1.0, 2.0, np.inf]), limit=1.5, label="x", unit="s")
+    >>> png = spec_histogram_png(np.array([1.0, 2.0, np.inf]), limit=1.5, label="x", unit="s",
+    ...                          stopped=1)
     >>> png[:4] == b"\\x89PNG"
     True
     """
@@ -54,18 +56,23 @@ def spec_histogram_png(values: np.ndarray, *, limit: float, label: str, unit: st
     if finite.size:
         edges = histogram_edges(finite, limit)
         ok, bad = finite[finite <= limit], finite[finite > limit]
-        ax.hist(ok, bins=edges, color=PASS_COLOR, alpha=0.85, label=f"pass ({ok.size})")
+        if ok.size:
+            ax.hist(ok, bins=edges, color=PASS_COLOR, alpha=0.85, label=f"pass ({ok.size})")
         if bad.size:
-            ax.hist(bad, bins=edges, color=FAIL_COLOR, alpha=0.85, label=f"fail ({bad.size})")
+            ax.hist(bad, bins=edges, color=FAIL_COLOR, alpha=0.85,
+                    label=f"fail ({int(np.sum(~(v <= limit)))})")
     ax.axvline(limit, color=LIMIT_COLOR, ls="--", lw=1.2, label=f"limit {limit:g} {unit}")
     passing = float(np.mean(v <= limit)) * 100 if v.size else 0.0
-    extra = f"; {v.size - finite.size} runs stopped" if finite.size < v.size else ""
+    off = v.size - finite.size
+    parts = ([f"{stopped} runs stopped"] if stopped else []) + \
+        ([f"{off - stopped} {'more ' if stopped else ''}infinite"] if off > stopped else [])
+    extra = f"\n{', '.join(parts)} (not drawn)" if parts else ""
     ax.set_title(f"{label}: {passing:.1f} % of {v.size} units pass{extra}", fontsize=10)
     ax.set_xlabel(f"{label} ({unit})")
     ax.set_ylabel("twin units")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.17, top=0.88)
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.17, top=0.82 if parts else 0.88)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()

@@ -6,6 +6,8 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
+
 from flexlab.plotting.robustness import spec_histogram_png
 from flexlab.report.html import Report
 from flexlab.robustness import RobustnessResult
@@ -73,11 +75,14 @@ def robustness_report(result: RobustnessResult) -> Report:
                 [[k, json.dumps(v)] for k, v in dist.items()],
                 caption="Distributions of the true parameters")
     r.heading("Distributions of the results")
+    stopped = int(np.sum(result.stopped_at >= 0))
     for s in specs:
         png = spec_histogram_png(result.values[s.metric], limit=s.limit, label=s.label,
-                                 unit=s.unit)
+                                 unit=s.unit, stopped=stopped)
+        beyond = int(np.sum(~(result.values[s.metric] <= s.limit)))
+        red = f"; red: units beyond it ({beyond} of {result.runs})" if beyond else ""
         r.figure(png, caption=f"{s.label} over the {result.runs} units; dashed: the limit "
-                 f"{s.limit:g} {s.unit}; red: the units beyond it",
+                 f"{s.limit:g} {s.unit}{red}",
                  alt=f"histogram of {s.metric} with the limit {s.limit:g} {s.unit}")
     return r
 
