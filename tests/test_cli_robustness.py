@@ -170,3 +170,30 @@ def test_an_earlier_study_is_kept_and_a_users_file_left_alone(capsys, tmp_path):
     kept = list((out / "earlier-runs").glob("*/robustness.json"))
     assert len(kept) == 1 and json.loads(kept[0].read_text())["runs"] == 2
     assert json.loads((out / "robustness.json").read_text())["runs"] == 3
+
+
+def test_stopped_runs_fail_every_spec_and_read_as_infinite(capsys, tmp_path, monkeypatch):
+    """A gain that lets the link bend past its 25 deg limit: the units the Python twin stops
+    are the ones the study counts as stopped, and their values stay infinite (never NaN)."""
+    d = study(capsys, tmp_path, LINK, "--runs", 4, "--gain", "60,-5,1,0")
+    monkeypatch.setenv("FLEXLAB_TWIN", "python")
+    lab = load_lab(LINK)
+    setup = lab.config_type().tracking_setup()
+    stopped = []
+    for seed in range(4):
+        ctrl = lab.runtime_controller(np.array([60.0, -5, 1, 0]), setup.setpoint_samples(1e-3),
+                                      sample_time_s=1e-3)
+        stage = run_tracking("full_state", lab.make_virtual_rig(seed), ctrl, setup)
+        stopped.append(stage.run.meta["stop_reason"] is not None)
+    assert any(stopped) and d["stopped_runs"] == sum(stopped)
+    worst = {w["twin_seed"]: w for w in d["worst_cases"]}
+    for seed in range(4):
+        assert worst[seed]["stopped"] == stopped[seed]
+        if stopped[seed]:
+            assert worst[seed]["worst_ratio_to_limit"] == "inf"
+            assert set(worst[seed]["failed"]) == SPEC_KEYS[LINK]
+    assert "nan" not in json.dumps(d)
+    code, out, _ = run_cli(capsys, "robustness", "--lab", LINK, "--runs", 4, "--gain",
+                           "60,-5,1,0", "--out", tmp_path / "text")
+    assert code == 0
+    assert f"{sum(stopped)} runs stopped by a safety limit (they fail every specification)" in out
