@@ -32,6 +32,7 @@ from flexlab.errors import DesignError, RigError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
+from flexlab.labs.linear_flexible_joint_tuning import tuning_problem
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.params.core import ParameterSet
@@ -623,7 +624,7 @@ LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
           build_report=_build_report, default_design=default_design,
           reference_states=REFERENCE_STATES, runtime_controller=runtime_controller,
           draw_twin_parameters=draw_twin_parameters, simulate_design=simulate_design,
-          design_space=design_space,
+          design_space=design_space, tuning_problem=tuning_problem,
           frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
           "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
           "0, 0], not analysed yet")

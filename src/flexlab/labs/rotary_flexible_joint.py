@@ -33,6 +33,7 @@ from flexlab.labs import base
 from flexlab.labs.base import Lab, LabResult, OscillatingBody
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rotary_flexible_joint_tuning import tuning_problem
 from flexlab.labs.validation import run_validation
 from flexlab.params.core import ParameterSet
 from flexlab.params.rotflex import rotary_flexible_joint_nominal
@@ -488,4 +489,4 @@ LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
           build_report=_build_report, default_design=default_design,
           reference_states=("theta",), runtime_controller=runtime_controller,
           draw_twin_parameters=draw_twin_parameters, frequency_analysis=True,
-          design_space=design_space)
+          design_space=design_space, tuning_problem=tuning_problem)
