@@ -550,10 +550,12 @@ def run_all(settings: Settings, progress: Callable[[str], None]) -> list[Row]:
     progress("6 run_lab")
     rows += case_lab(p, settings)
     from fast_cases import run_fast
+    from tune_cases import run_tune
     from twin_cases import run_twin
 
     rows += run_fast(p, settings, rows, progress)
     rows += run_twin(p, settings, progress)
+    rows += run_tune(p, settings, progress)
     _fill_ratios(rows)
     return rows
 

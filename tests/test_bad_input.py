@@ -260,6 +260,36 @@ CASES = [
     ("tune seed", ["tune", "--lab", LINK, "--seed", "-3"], "--seed must be a whole number"),
     ("tune plot folder", ["tune", "--lab", LINK, "--sweep", "q2", "--plot",
                           "{d}/no/such/q2.png"], "does not exist"),
+    ("tune q without sweep", ["tune", "--lab", LINK, "--q", "1,2,3,4"],
+     "--q sets the other weights of a --sweep; give --sweep WEIGHT with it"),
+    ("tune link no integrator", ["tune", "--lab", LINK, "--no-integrator"],
+     "rotary-flexible-link takes no --no-integrator: its controller has no integral action "
+     "(its design: LQR)"),
+    ("tune link zeta", ["tune", "--lab", LINK, "--zeta", "0.7"],
+     "rotary-flexible-link takes no --zeta: it tunes no pole placement (its design: LQR)"),
+    ("tune joint sweep q4", ["tune", "--lab", JOINT, "--sweep", "q4"],
+     "unknown parameter 'q4' to sweep; choose one of zeta, wn"),
+    ("tune joint sweep r", ["tune", "--lab", JOINT, "--sweep", "r"],
+     "unknown parameter 'r' to sweep; choose one of zeta, wn"),
+    ("tune joint weights", ["tune", "--lab", JOINT, "--sweep", "wn", "--q", "1,2,3,4"],
+     "rotary-flexible-joint takes no --q: it tunes pole placement parameters (zeta, wn); "
+     "set the reference with --zeta, --wn"),
+    ("tune joint no integrator", ["tune", "--lab", JOINT, "--no-integrator"],
+     "rotary-flexible-joint takes no --no-integrator: its controller has no integral action "
+     "(its design: pole placement)"),
+    ("tune joint zeta above one", ["tune", "--lab", JOINT, "--zeta", "1.2"],
+     "the damping ratio must lie in (0, 1) for a complex pair; got 1.2"),
+    ("tune joint zeta word", ["tune", "--lab", JOINT, "--zeta", "abc"],
+     "--zeta expects comma-separated numbers (e.g. 0.7); got 'abc'"),
+    ("tune joint unstable extra pole", ["tune", "--lab", JOINT, "--extra-poles", "30,-40"],
+     "every pole must lie in the left half-plane"),
+    ("tune cart zeta", ["tune", "--lab", CART, "--zeta", "0.7"],
+     "linear-flexible-joint takes no --zeta: it tunes no pole placement (its design: LQR and "
+     "LQI)"),
+    ("tune cart lqr sweep q5", ["tune", "--lab", CART, "--no-integrator", "--sweep", "q5"],
+     "unknown weight 'q5' to sweep; choose one of q1, q2, q3, q4, r"),
+    ("tune cart base weights", ["tune", "--lab", CART, "--sweep", "q1", "--q", "1,2,3,4"],
+     "expected 5 base weights; got 4"),
 ]
 
 #: Cases also run through the installed command: C libraries could print there.

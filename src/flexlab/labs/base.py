@@ -145,7 +145,9 @@ class Lab:
     reference_states : tuple of str
         The states the setpoint enters (``x_d = r * sum(e_i)``).
     tuning_problem : callable, optional
-        ``(params) -> TuningProblem``: makes ``flexlab tune`` work for the lab.
+        ``(params, **options) -> TuningProblem``: makes ``flexlab tune`` work for the lab;
+        its keyword options (``integral``, ``zeta``, ``wn``, ``extra_poles``,
+        ``scale_extra_poles``) are the ``tune`` flags the lab takes.
     simulate_design : callable, optional
         ``(params, gain) -> dict``: metrics of the lab's tracking experiment in
         simulation (the columns of ``design lqr --log``).
