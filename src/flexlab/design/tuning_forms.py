@@ -22,6 +22,7 @@ metric is measured as ``run_tracking`` measures it.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -40,6 +41,9 @@ AFFINE_RTOL = 1e-9
 
 _GAIN_FIELDS = ("C", "Dy", "Dr")
 _FIXED_FIELDS = ("A", "By", "Br", "Bu", "z0", "Z0y")
+#: The basis forms of the last few controllers (a tuning calls the same one several times).
+_BASES: OrderedDict = OrderedDict()
+_BASES_KEPT = 4
 
 
 def with_derived_outputs(model: LinearModel, derived: Mapping[str, tuple[str, str]]
@@ -105,9 +109,21 @@ def gain_forms(controller: Callable[..., Any], gains: np.ndarray, *, setpoint,
     G = np.atleast_2d(np.asarray(gains, dtype=float))
     g = G.shape[1]
     base = np.ones(g)
-    f0 = _form(controller, base, setpoint, sample_time_s, n_samples, integral)
-    basis = [_form(controller, base + np.eye(g)[i], setpoint, sample_time_s, n_samples,
-                   integral) for i in range(g)]
+    sp = np.ascontiguousarray(setpoint, dtype=float)
+    key = (controller, sp.tobytes(), float(sample_time_s), int(n_samples), g, bool(integral))
+    try:
+        f0, basis = _BASES[key]
+        _BASES.move_to_end(key)
+    except (KeyError, TypeError):  # TypeError: a controller that cannot be a key
+        f0 = _form(controller, base, sp, sample_time_s, n_samples, integral)
+        basis = [_form(controller, base + np.eye(g)[i], sp, sample_time_s, n_samples,
+                       integral) for i in range(g)]
+        try:
+            _BASES[key] = (f0, basis)
+            while len(_BASES) > _BASES_KEPT:
+                _BASES.popitem(last=False)
+        except TypeError:
+            pass
     for f in basis:
         for name in _FIXED_FIELDS:
             if not np.array_equal(getattr(f, name), getattr(f0, name)):
@@ -128,8 +144,7 @@ def gain_forms(controller: Callable[..., Any], gains: np.ndarray, *, setpoint,
                                     f0.reference, sig, f0.description)
 
     check = base + np.linspace(0.5, 1.5, g) * np.maximum(1.0, np.abs(G).max(axis=0))
-    own, made = _form(controller, check, setpoint, sample_time_s, n_samples, integral), \
-        combine(check)
+    own, made = _form(controller, check, sp, sample_time_s, n_samples, integral), combine(check)
     for k in _GAIN_FIELDS:
         a, b = getattr(own, k), getattr(made, k)
         if not np.allclose(a, b, rtol=AFFINE_RTOL, atol=AFFINE_RTOL * np.abs(a).max()):
