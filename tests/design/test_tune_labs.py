@@ -128,14 +128,14 @@ def test_joint_sweeps_follow_the_physics(joint):
     _, problem, _ = joint
     rows = sweep(problem, "wn", values=[12.0, 16.0, 20.0, 25.0, 30.0, 35.0])
     ts = [r["settling_time_s"] for r in rows]
-    assert all(a > b for a, b in zip(ts, ts[1:])), ts  # faster pair, faster settling
+    assert np.all(np.diff(ts) < 0), ts  # faster pair, faster settling
     # K1 = d0 / (b0 of theta): the constant coefficient zeta-free, wn^2 * 30 * 40
     k1 = np.array([r["K"][0] for r in rows])
     wn = np.array([r["wn"] for r in rows])
     np.testing.assert_allclose(k1 / k1[0], (wn / wn[0]) ** 2, rtol=1e-9)
     rows = sweep(problem, "zeta", values=[0.45, 0.55, 0.65, 0.75])
     po = [r["overshoot_percent"] for r in rows]
-    assert all(a > b for a, b in zip(po, po[1:])), po  # more damping, less overshoot
+    assert np.all(np.diff(po) < 0), po  # more damping, less overshoot
     assert rows[0]["poles"][0] == pytest.approx([-0.45 * 20, 20 * np.sqrt(1 - 0.45**2)])
     with pytest.raises(DesignError, match="unknown parameter 'q1' to sweep; choose one of "
                                           "zeta, wn"):
@@ -224,7 +224,7 @@ def test_cart_sweep_of_the_integral_weight(cart_lqi):
     rows = sweep(problem, "q5", values=[1e4, 3e4, 1e5, 3e5, 1e6])
     ki = [r["Ki"] for r in rows]
     po = [r["overshoot_percent"] for r in rows]
-    assert all(a < b for a, b in zip(ki, ki[1:])) and all(a < b for a, b in zip(po, po[1:]))
+    assert np.all(np.diff(ki) > 0) and np.all(np.diff(po) > 0)
     assert [len(r["K"]) for r in rows] == [4] * 5 and rows[0]["q"][4] == 1e4
 
 

@@ -24,7 +24,7 @@ def _design_line(r) -> str:
         return f"  Q = diag({', '.join(f'{v:.4g}' for v in r.q)}), R = {r.r:g}"
     poles = ", ".join(f"{re:.4g}" if im == 0 else f"{re:.4g} {'+' if im > 0 else '-'} "
                       f"{abs(im):.4g}j" for re, im in d.get("poles", []))
-    extra = ", ".join(f"{v:g}" for v in d.get("extra_poles", []))
+    extra = ", ".join(f"{v:.4g}" for v in d.get("extra_poles", []))
     scale = f" (x{d['extra_scale']:.3g})" if "extra_scale" in d else ""
     return (f"  zeta = {d['zeta']:.4g}, wn = {d['wn_rad_s']:.4g} rad/s, extra poles "
             f"{extra}{scale}: poles {poles}")
@@ -149,6 +149,11 @@ def sweep_plot(path, lab: str, weight: str, rows: Sequence[dict], specs, *,
         a2.plot(x, np.where(np.isfinite(y), y, np.nan), marker="o", ms=3,
                 label=f"{s.label} / {s.limit:g} {s.unit}")
     a2.axhline(1.0, color="k", lw=1, ls="--", label="limit")
+    ratios = [r[s.metric] / s.limit for r in rows for s in specs]
+    top = max((v for v in ratios if np.isfinite(v)), default=0.0)
+    if top > 20:
+        a2.set_yscale("symlog", linthresh=1.0)  # linear below the limit, log above it
+        a2.set_ylim(0.0, 2.0 * top)
     a2.set_xscale(scale)
     a2.set_xlabel(f"{weight} (other {other} fixed)")
     a2.set_ylabel("metric / limit")
