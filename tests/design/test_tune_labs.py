@@ -247,6 +247,27 @@ def test_forms_built_from_the_basis_equal_the_controllers_own():
             assert list(form.signals) == list(own.signals)
 
 
+def test_a_controller_not_affine_in_its_gains_gets_its_own_form_per_candidate():
+    lab = load_lab(JOINT)
+    sp = lab.config_type().tracking_setup().setpoint_samples(1e-3)
+
+    def odd(K, setpoint, *, sample_time_s):  # the estimator's matrix depends on K1
+        ctrl = lab.runtime_controller(K, setpoint, sample_time_s=sample_time_s)
+
+        class Odd:
+            def linear_form(self, n):
+                f = ctrl.linear_form(n)
+                return dataclasses.replace(f, A=f.A * (1 + 1e-3 * K[0]))
+        return Odd()
+
+    gains = np.array([[27.5, -12.5, 2.7, 1.7], [40.0, -15.0, 4.2, 3.0]])
+    forms = gain_forms(odd, gains, setpoint=sp, sample_time_s=1e-3, n_samples=sp.size)
+    for row, form in zip(gains, forms, strict=True):
+        own = odd(row, sp, sample_time_s=1e-3).linear_form(sp.size)
+        np.testing.assert_array_equal(form.A, own.A)
+        np.testing.assert_array_equal(form.C, own.C)
+
+
 def test_refusals():
     lab = load_lab(CART)
     problem = lab.tuning_problem()

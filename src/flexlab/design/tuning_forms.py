@@ -10,10 +10,12 @@ as :func:`flexlab.tracking.run_tracking` on a
 :class:`~flexlab.rigs.model_rig.LinearModelRig`.
 
 Building a controller object per candidate costs milliseconds; a controller's form is
-affine in its gains (the gains enter only the demand), so :func:`gain_forms` builds the
-forms of ``1 + g`` gain vectors through the controller and every other one as their
-affine combination, after checking that combination against the controller's own form
-for one more gain.
+usually affine in its gains (the gains enter only the demand), so :func:`gain_forms`
+builds the forms of ``1 + g`` gain vectors through the controller and every other one as
+their affine combination, after checking that combination against the controller's own
+form for one more gain.  A controller whose form is not affine in its gains (an
+estimator fed with the state-feedback demand, say) gets one controller object per
+candidate instead.
 
 A tracking setup's derived signals (the cart's spring deflection ``dx = x_2 - x_c``)
 become extra outputs of the models (:func:`with_derived_outputs`), so the deflection
@@ -104,7 +106,7 @@ def gain_forms(controller: Callable[..., Any], gains: np.ndarray, *, setpoint,
     Raises
     ------
     DesignError
-        When the controller has no linear form, or its form is not affine in the gains.
+        When the controller has no linear form.
     """
     G = np.atleast_2d(np.asarray(gains, dtype=float))
     g = G.shape[1]
@@ -124,11 +126,12 @@ def gain_forms(controller: Callable[..., Any], gains: np.ndarray, *, setpoint,
                 _BASES.popitem(last=False)
         except TypeError:
             pass
-    for f in basis:
-        for name in _FIXED_FIELDS:
-            if not np.array_equal(getattr(f, name), getattr(f0, name)):
-                raise DesignError(f"the controller's form depends on its gains beyond the "
-                                  f"demand ({name}); the tuner cannot batch it")
+    def one_by_one() -> list[LinearControllerForm]:
+        return [_form(controller, row, sp, sample_time_s, n_samples, integral) for row in G]
+
+    if any(not np.array_equal(getattr(f, name), getattr(f0, name)) for f in basis
+           for name in _FIXED_FIELDS):
+        return one_by_one()  # the gains reach beyond the demand: not affine
     names = list(f0.signals)
     d_fields = {k: np.array([getattr(f, k) - getattr(f0, k) for f in basis]) for k in
                 _GAIN_FIELDS}
@@ -148,8 +151,7 @@ def gain_forms(controller: Callable[..., Any], gains: np.ndarray, *, setpoint,
     for k in _GAIN_FIELDS:
         a, b = getattr(own, k), getattr(made, k)
         if not np.allclose(a, b, rtol=AFFINE_RTOL, atol=AFFINE_RTOL * np.abs(a).max()):
-            raise DesignError(f"the controller's form is not affine in its gains ({k}); the "
-                              "tuner cannot batch it")
+            return one_by_one()
     return [combine(row) for row in G]
 
 
