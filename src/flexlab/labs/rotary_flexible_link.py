@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -265,6 +266,10 @@ def tuning_problem(params: ParameterSet | None = None, *,
 
     config = config or RotaryFlexibleLinkConfig()
     params = params if params is not None else nominal_parameters()
+    # with the Kalman estimate the runs use the lab's own controller on the form engine;
+    # with the filtered derivatives the state-feedback engine runs the same loop faster
+    ctrl = (functools.partial(runtime_controller, config=config, model=linear_model(params))
+            if config.estimator == "kalman" else None)
     return TuningProblem(
         lab=LAB.id, params=params,
         model_factory=linear_model, setup=config.tracking_setup(),
@@ -273,7 +278,7 @@ def tuning_problem(params: ParameterSet | None = None, *,
         weight_names=("q1", "q2", "q3", "q4"), bounds=TUNING_BOUNDS, base_q=DEFAULT_Q,
         r=DEFAULT_R, robust_family=tuning_family(params, ks_spread=ks_spread),
         rig_factory=lambda seed: make_virtual_rig(seed, sample_time_s),
-        default_criterion="robust")
+        default_criterion="robust", controller=ctrl)
 
 
 #: The lab's Quanser HIL rig: ``(wiring=None, *, prompter=None) -> (() -> HILRig)``.
