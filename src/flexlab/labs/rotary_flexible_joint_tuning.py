@@ -2,9 +2,9 @@
 
 Workbook 001 designs the joint's gain by placing four poles: a dominant pair from the
 damping ratio ``zeta`` and the natural frequency ``wn`` (sec. 3.1: 0.6 and 20 rad/s;
-the lab's default 0.75 and 14 rad/s) and two real poles to its left (-30 and -40).  ``flexlab tune --lab
-rotary-flexible-joint`` searches ``(zeta, wn)`` with the extra poles kept where the
-configuration puts them (``scale_extra_poles=True`` also searches a common factor on
+the lab's default 0.75 and 14 rad/s) and two real poles to its left (-30 and -40).
+``flexlab tune --lab rotary-flexible-joint`` searches ``(zeta, wn)`` with the extra poles
+kept where the configuration puts them (``scale_extra_poles=True`` also searches a common factor on
 them), in simulation of the lab's tracking experiment with the lab's own controller
 (its velocity estimates included, on the compiled form engine), then confirms the chosen
 gain on the twin.
