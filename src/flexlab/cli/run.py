@@ -141,6 +141,10 @@ def cmd_run(args) -> int:
     lab = load_lab(_lab_id(args))
     overrides = parse_assignments(args.set)
     lab.parameters(overrides)  # validate before any experiment
+    if args.seed is not None and args.rig != "virtual":
+        raise SpecificationError("--seed chooses a unit of the virtual rig; a real bench "
+                                 "(--rig quanser) has none")
+    args.seed = 0 if args.seed is None else args.seed
     check_seed(args.seed)
     folder = OutputFolder(args.out, lab=lab.id)
     folder.check()  # refusals and free space, before any experiment
@@ -215,7 +219,8 @@ def add_parsers(sub) -> None:
                     "or give it with --lab")
     sp.add_argument("--lab", help="lab id, as the other commands take it")
     sp.add_argument("--out", default="flexlab-out", help="output folder (default flexlab-out)")
-    sp.add_argument("--seed", type=int, default=0, help="seed of the virtual rig (default 0)")
+    sp.add_argument("--seed", type=int, default=None,
+                    help="seed of the virtual rig: which unit of the twin (default 0)")
     sp.add_argument("--rig", choices=("virtual", "quanser"), default="virtual",
                     help="virtual twin (default) or a real Quanser rig through the HIL API "
                     "(docs/hardware.md)")
