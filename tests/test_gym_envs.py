@@ -50,7 +50,8 @@ def _metrics(env: TwinEnv):
     task = env.task
     deflection = run["dx"] if "dx" in run else run[task.deflection[0]]
     m = tracking_metrics(run.time, run[task.position], steps=task.setpoint.steps(env.duration_s),
-                         band=task.settling_band, deflection=deflection,
+                         band=task.settling_band, band_rule=task.band_rule,
+                         deflection=deflection,
                          voltage=run["voltage_demand"])
     values = {"settling_time_s": m.settling_time_s, "overshoot_percent": m.overshoot_percent,
               "max_abs_deflection_deg": np.degrees(m.max_abs_deflection),
@@ -87,6 +88,42 @@ def test_the_joints_own_controller_meets_the_specs_in_the_env():
     # model-tuned design and the cart's plain LQI do not: docs/labs/*.md)
     env = gym.make("flexlab/RotaryFlexibleJoint-v0").unwrapped
     _, terminated = _episode(env, LabPolicy(env), seed=11)
+    assert not terminated
+    _, specs = _metrics(env)
+    failed = {k: (v.value, v.spec.limit) for k, v in specs.items() if not v.passed}
+    assert not failed, failed
+
+
+def test_a_fixed_lqr_policy_tuned_for_its_unit_meets_the_link_specs_in_the_env():
+    # the link lab's own procedure on unit 4 of the twin (q3 tuned in simulation, then on
+    # that unit), its gain then fixed as the policy of an environment on the same unit
+    from flexlab.labs import rotary_flexible_link as link
+    from flexlab.labs.design_space import state_feedback_design
+    from flexlab.labs.link_design import tune_in_simulation_then_on_rig
+    from flexlab.labs.parts import LabDesign
+    from flexlab.rigs.model_rig import LinearModelRig
+
+    params = link.nominal_parameters()
+    model = link.linear_model(params)
+    setup = link.LabConfig().tracking_setup()
+    sp = setup.setpoint_samples(1e-3)
+    rig = VirtualFlexibleLinkRig(seed=4)
+
+    def make(gain, partial=False):
+        return link.runtime_controller(gain, sp, sample_time_s=1e-3, model=model)
+
+    flow = tune_in_simulation_then_on_rig(
+        model, setup, make_controller=make,
+        simulation_rig=lambda: LinearModelRig(model, lab=link.LAB.id),
+        on_rig=lambda name, ctrl, what: run_tracking(name, rig, ctrl, setup))
+    K = flow.design.gain
+    design = LabDesign(link.LAB.id, params, model, state_feedback_design(model, K),
+                       lambda sp_, dt, vmax, integral: link.runtime_controller(
+                           K, sp_, sample_time_s=dt, max_voltage_V=vmax, model=model),
+                       rule=flow.rule, reference_states=("theta",),
+                       control_law=link.CONTROL_LAW, controller={})
+    env = TwinEnv("rotary-flexible-link", randomize=False, unit_seed=4)
+    _, terminated = _episode(env, LabPolicy(env, design=design), seed=0)
     assert not terminated
     _, specs = _metrics(env)
     failed = {k: (v.value, v.spec.limit) for k, v in specs.items() if not v.passed}

@@ -57,6 +57,8 @@ class TwinTask:
         Episode length (the lab's tracking run).
     settling_band : float
         The lab's settling band (for the metrics; the reward does not use it).
+    band_rule : str
+        What the band is a fraction of (``"level"``: the commanded level, the workbooks').
     limits : SafetyLimits
         Readings beyond these end the episode (terminated).
     tracking_scale, deflection_scale, voltage_scale : float
@@ -80,6 +82,7 @@ class TwinTask:
     deflection_scale: float
     voltage_scale: float
     specs: tuple
+    band_rule: str = "step"
 
     def deflection_of(self, readings: dict[str, float]) -> float:
         """The deflection the reward scores, from the readings."""
@@ -123,4 +126,5 @@ def task(lab_id: str) -> TwinTask:
         deflection=deflection, setpoint=setup.setpoint, duration_s=setup.duration_s,
         settling_band=setup.settling_band, limits=setup.limits, tracking_scale=amplitude,
         deflection_scale=d_spec.limit / defl.scale if d_spec else float("inf"),
-        voltage_scale=float(spec["max_abs_voltage_V"].limit), specs=tuple(setup.specs))
+        voltage_scale=float(spec["max_abs_voltage_V"].limit), specs=tuple(setup.specs),
+        band_rule=setup.band_rule)
