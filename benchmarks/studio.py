@@ -41,7 +41,7 @@ from flexlab.interactive.view import (  # noqa: E402
 CASES = (("rotary-flexible-link", "rotary-flexible-link", "q1", np.geomspace(50, 800, 8), {}),
          ("rotary-flexible-joint", "rotary-flexible-joint", "wn", np.linspace(16, 24, 8), {}),
          ("joint, filtered deriv.", "rotary-flexible-joint", "wn", np.linspace(16, 24, 8),
-          {"estimator": "filtered derivative"}),
+          {"estimator": "filtered-derivative"}),
          ("linear-flexible-joint", "linear-flexible-joint", "q2", np.geomspace(3e5, 3e6, 8), {}))
 
 
