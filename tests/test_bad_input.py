@@ -87,6 +87,18 @@ def d(tmp_path_factory) -> Path:
     (root / "a_file").write_text("x")
     (root / "title.toml").write_text('student = "Ada"\nname = "x"\n')
     (root / "dangling").symlink_to(root / "nowhere")
+    from flexlab.rigs.hil import rig_init
+
+    wiring = rig_init(LINK, root / "link.toml").read_text()
+    (root / "badsign.toml").write_text(wiring.replace("[encoders.theta]  # servo (load gear) "
+                                                      "angle\nchannel = 0\nsign = 1",
+                                                      "[encoders.theta]\nchannel = 0\nsign = 2"))
+    (root / "joint-results.json").write_text(json.dumps(
+        {"lab": JOINT, "design": {"K": [27.5, -12.5, 2.69, 1.73]}}))
+    (root / "no-gain.json").write_text(json.dumps({"lab": LINK}))
+    (root / "bad.toml").write_text("[parameters.Ks\nuniform = [1, 2]\n")
+    (root / "unknown.toml").write_text("[parameters.stiffness]\nuniform = [1, 2]\n")
+    (root / "reversed.toml").write_text("[parameters.Ks]\nuniform = [2, 1]\n")
     return root
 
 
@@ -258,13 +270,13 @@ CASES = [
     ("out holds results.json", ["run", LINK, "--out", "{d}/thesis"],
      "is not empty and holds no earlier flexlab results"),
     # the report's options and rebuilding a report
-    ("run title file missing", ["run", LINK, "--title-file", "{d}/no.toml", "--out", "{d}/o6"],
+    ("run title file missing", ["run", LINK, "--title-file", "{d}/no.toml", "--out", "{d}/o16"],
      "title block file {d}/no.toml does not exist"),
     ("run title file not TOML", ["run", LINK, "--title-file", "{d}/ok.csv", "--out",
-                                 "{d}/o7"], "is not valid TOML"),
+                                 "{d}/o17"], "is not valid TOML"),
     ("run title file binary", ["run", LINK, "--title-file", "{d}/binary.csv", "--out",
-                               "{d}/o9"], "cannot read title block file"),
-    ("run title file field", ["run", CART, "--title-file", "{d}/title.toml", "--out", "{d}/o8"],
+                               "{d}/o19"], "cannot read title block file"),
+    ("run title file field", ["run", CART, "--title-file", "{d}/title.toml", "--out", "{d}/o18"],
      "unknown field(s) name; the title block has student, group, course, instructor, date"),
     ("report no folder", ["report", "{d}/nowhere"], "results folder {d}/nowhere does not exist"),
     ("report a file", ["report", "{d}/a_file"], "is a file, not a results folder"),
@@ -273,15 +285,154 @@ CASES = [
     ("report no lab", ["report", "{d}/thesis"], "names no lab; it was not written by"),
     ("report title file", ["report", "{d}/thesis", "--title-file", "{d}/no.toml"],
      "title block file {d}/no.toml does not exist"),
+    # a real bench's options: meaningless on the twin; the wiring file; the SDK first
+    ("wiring on the twin", ["run", LINK, "--wiring", "{d}/link.toml", "--out", "{d}/o6"],
+     "--wiring is for a real bench (--rig quanser); the virtual rig needs no wiring"),
+    ("yes on the twin", ["run", JOINT, "--yes", "--out", "{d}/o7"],
+     "--yes is for a real bench (--rig quanser)"),
+    ("responder on the twin", ["run", CART, "--responder", "x:y", "--out", "{d}/o8"],
+     "--responder is for a real bench"),
+    ("seed on a real bench", ["run", LINK, "--rig", "quanser", "--seed", "3", "--out",
+                              "{d}/o10"],
+     "--seed chooses a unit of the virtual rig; a real bench (--rig quanser) has none"),
+    ("no SDK", ["run", CART, "--rig", "quanser", "--yes", "--out", "{d}/o9"],
+     "the Quanser HIL Python API (quanser.hardware) is not installed"),
+    ("rig init board", ["rig", "init", "--lab", LINK, "--board", "q3", "--out", "{d}/w1.toml"],
+     "unknown board 'q3'; use one of q2_usb, q8_usb, qpid_e"),
+    ("rig init amplifier", ["rig", "init", "--lab", JOINT, "--amplifier", "X9", "--out",
+                            "{d}/w2.toml"], "unknown amplifier 'X9'"),
+    ("rig init over a file", ["rig", "init", "--lab", LINK, "--out", "{d}/a_file"],
+     "a_file already exists; choose another --out"),
+    ("rig init lab", ["rig", "init", "--lab", "nope", "--out", "{d}/w3.toml"],
+     "unknown lab 'nope'"),
+    ("rig check no file", ["rig", "check", "--lab", JOINT, "--wiring", "{d}/none.toml"],
+     "none.toml not found; write one with 'flexlab rig init --lab rotary-flexible-joint"),
+    ("rig check bad sign", ["rig", "check", "--lab", LINK, "--wiring", "{d}/badsign.toml"],
+     "badsign.toml: [encoders.theta] sign must be 1 or -1; got 2"),
+    ("rig check other lab", ["rig", "check", "--lab", CART, "--wiring", "{d}/link.toml"],
+     "is the wiring of the rotary-flexible-link lab, not of linear-flexible-joint"),
+    ("rig check no SDK", ["rig", "check", "--lab", LINK, "--wiring", "{d}/link.toml", "--yes"],
+     "the Quanser HIL Python API (quanser.hardware) is not installed"),
+    # robustness: the lab, the gain or its results.json, the study, where it runs
+    ("robustness unknown lab", ["robustness", "--lab", "nope", "--runs", "2"],
+     "flexlab: error: unknown lab 'nope'; available: rotary-flexible-link, "
+     "rotary-flexible-joint, linear-flexible-joint (see 'flexlab labs')\n"),
+    ("robustness no runs", ["robustness", "--lab", LINK],
+     "flexlab robustness: error: the following arguments are required: --runs\n"),
+    ("robustness zero runs", ["robustness", "--lab", LINK, "--runs", "0"],
+     "flexlab: error: --runs must be a positive integer; got 0\n"),
+    ("robustness runs text", ["robustness", "--lab", LINK, "--runs", "many"],
+     "flexlab robustness: error: argument --runs: invalid int value: 'many'\n"),
+    ("robustness seed", ["robustness", "--lab", LINK, "--runs", "2", "--seed", "-1"],
+     "flexlab: error: --seed must be a whole number from 0 to 9223372036854775807; got -1\n"),
+    ("robustness gain length", ["robustness", "--lab", LINK, "--runs", "2", "--gain", "1,2,3"],
+     "flexlab: error: the gain needs 4 finite entries (theta, alpha, theta_dot, alpha_dot); "
+     "got [1, 2, 3]\n"),
+    ("robustness cart gain length", ["robustness", "--lab", CART, "--runs", "2", "--gain",
+                                     "1,2,3,4,5,6"],
+     "flexlab: error: the gain needs 4 finite entries (x_c, x_2, x_c_dot, x_2_dot), or 5 with "
+     "the integral gain Ki last; got [1, 2, 3, 4, 5, 6]\n"),
+    ("robustness gain nan", ["robustness", "--lab", JOINT, "--runs", "2", "--gain", "nan,1,1,1"],
+     "flexlab: error: the gain needs 4 finite entries (theta, alpha, theta_dot, alpha_dot); "
+     "got [nan, 1, 1, 1]\n"),
+    ("robustness gain text", ["robustness", "--lab", LINK, "--runs", "2", "--gain", "1,x,3,4"],
+     "flexlab: error: --gain expects comma-separated numbers (e.g. 400,1000,3,0); got "
+     "'1,x,3,4'\n"),
+    ("robustness gain and from", ["robustness", "--lab", LINK, "--runs", "2", "--gain",
+                                  "1,2,3,4", "--from", "{d}/joint-results.json"],
+     "flexlab robustness: error: argument --from: not allowed with argument --gain\n"),
+    ("robustness results missing", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                    "{d}/no-results.json"],
+     "flexlab: error: no results file '{d}/no-results.json'\n"),
+    ("robustness results without gain", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                         "{d}/no-gain.json"],
+     "flexlab: error: '{d}/no-gain.json' is not a lab's results.json with a design gain "
+     "(design.K): it has no 'design' entry\n"),
+    ("robustness results of a folder", ["robustness", "--lab", LINK, "--runs", "2", "--from",
+                                        "{d}/thesis"],
+     "flexlab: error: '{d}/thesis' is a folder; give its results.json\n"),
+    ("robustness results of another lab", ["robustness", "--lab", LINK, "--runs", "2",
+                                           "--from", "{d}/joint-results.json"],
+     "flexlab: error: --from {d}/joint-results.json holds a result of rotary-flexible-joint, "
+     "not of rotary-flexible-link; give --lab rotary-flexible-joint or a results.json of "
+     "rotary-flexible-link\n"),
+    ("robustness set with a gain", ["robustness", "--lab", LINK, "--runs", "2", "--gain",
+                                    "1,2,3,4", "--set", "Ks=1.2"],
+     "flexlab: error: --set changes the model the lab's default design is made on; with "
+     "--gain or --from there is no design to make\n"),
+    ("robustness TOML malformed", ["robustness", "--lab", LINK, "--runs", "2",
+                                   "--distributions", "{d}/bad.toml"],
+     "flexlab: error: cannot read the distributions file '{d}/bad.toml': "),
+    ("robustness TOML missing", ["robustness", "--lab", LINK, "--runs", "2",
+                                 "--distributions", "{d}/none.toml"],
+     "flexlab: error: no distributions file '{d}/none.toml'\n"),
+    ("robustness TOML parameter", ["robustness", "--lab", JOINT, "--runs", "2",
+                                   "--distributions", "{d}/unknown.toml"],
+     "flexlab: error: unknown twin parameter 'stiffness'; known: "),
+    ("robustness TOML reversed", ["robustness", "--lab", LINK, "--runs", "2",
+                                  "--distributions", "{d}/reversed.toml"],
+     "flexlab: error: parameter Ks: uniform [2, 1] is not a distribution (uniform needs "
+     "low < high, normal a sd >= 0)\n"),
+    ("robustness cart partial", ["robustness", "--lab", CART, "--runs", "2", "--partial"],
+     "flexlab: error: the linear flexible joint has no partial-state feedback stage\n"),
+    ("robustness dask and scheduler", ["robustness", "--lab", LINK, "--runs", "2", "--dask",
+                                       "--scheduler", "tcp://127.0.0.1:1"],
+     "flexlab robustness: error: argument --scheduler: not allowed with argument --dask\n"),
+    ("robustness scheduler scheme", ["robustness", "--lab", JOINT, "--runs", "2", "--gain",
+                                     "27.5,-12.5,2.69,1.73", "--scheduler", "nonsense://x"],
+     "flexlab: error: cannot reach the Dask scheduler 'nonsense://x': unknown address scheme "
+     "'nonsense'"),
+    ("robustness scheduler unreachable", ["robustness", "--lab", JOINT, "--runs", "2", "--gain",
+                                          "27.5,-12.5,2.69,1.73", "--scheduler",
+                                          "tcp://127.0.0.1:1"],
+     "flexlab: error: cannot reach the Dask scheduler 'tcp://127.0.0.1:1': Timed out trying "
+     "to connect to tcp://127.0.0.1:1 after 10 s\n"),
+    ("robustness out holds results.json", ["robustness", "--lab", JOINT, "--runs", "2",
+                                           "--out", "{d}/thesis"],
+     "is not empty and holds no earlier flexlab results"),
+    ("robustness out is a file", ["robustness", "--lab", JOINT, "--runs", "2", "--out",
+                                  "{d}/a_file"],
+     "flexlab: error: output path {d}/a_file exists and is not a folder; choose another --out "
+     "(nothing was written)\n"),
     # tune
     ("tune seed", ["tune", "--lab", LINK, "--seed", "-3"], "--seed must be a whole number"),
     ("tune plot folder", ["tune", "--lab", LINK, "--sweep", "q2", "--plot",
                           "{d}/no/such/q2.png"], "does not exist"),
+    ("tune q without sweep", ["tune", "--lab", LINK, "--q", "1,2,3,4"],
+     "--q sets the other weights of a --sweep; give --sweep WEIGHT with it"),
+    ("tune link no integrator", ["tune", "--lab", LINK, "--no-integrator"],
+     "rotary-flexible-link takes no --no-integrator: its controller has no integral action "
+     "(its design: LQR)"),
+    ("tune link zeta", ["tune", "--lab", LINK, "--zeta", "0.7"],
+     "rotary-flexible-link takes no --zeta: it tunes no pole placement (its design: LQR)"),
+    ("tune joint sweep q4", ["tune", "--lab", JOINT, "--sweep", "q4"],
+     "unknown parameter 'q4' to sweep; choose one of zeta, wn"),
+    ("tune joint sweep r", ["tune", "--lab", JOINT, "--sweep", "r"],
+     "unknown parameter 'r' to sweep; choose one of zeta, wn"),
+    ("tune joint weights", ["tune", "--lab", JOINT, "--sweep", "wn", "--q", "1,2,3,4"],
+     "rotary-flexible-joint takes no --q: it tunes pole placement parameters (zeta, wn); "
+     "set the reference with --zeta, --wn"),
+    ("tune joint no integrator", ["tune", "--lab", JOINT, "--no-integrator"],
+     "rotary-flexible-joint takes no --no-integrator: its controller has no integral action "
+     "(its design: pole placement)"),
+    ("tune joint zeta above one", ["tune", "--lab", JOINT, "--zeta", "1.2"],
+     "the damping ratio must lie in (0, 1) for a complex pair; got 1.2"),
+    ("tune joint zeta word", ["tune", "--lab", JOINT, "--zeta", "abc"],
+     "--zeta expects comma-separated numbers (e.g. 0.7); got 'abc'"),
+    ("tune joint unstable extra pole", ["tune", "--lab", JOINT, "--extra-poles", "30,-40"],
+     "every pole must lie in the left half-plane"),
+    ("tune cart zeta", ["tune", "--lab", CART, "--zeta", "0.7"],
+     "linear-flexible-joint takes no --zeta: it tunes no pole placement (its design: LQR and "
+     "LQI)"),
+    ("tune cart lqr sweep q5", ["tune", "--lab", CART, "--no-integrator", "--sweep", "q5"],
+     "unknown weight 'q5' to sweep; choose one of q1, q2, q3, q4, r"),
+    ("tune cart base weights", ["tune", "--lab", CART, "--sweep", "q1", "--q", "1,2,3,4"],
+     "expected 5 base weights; got 4"),
 ]
 
 #: Cases also run through the installed command: C libraries could print there.
 SUBPROCESS = ("Ks huge", "near 1e300", "gain 1e300", "weight 1e300", "NPZ objects",
-              "negative seed")
+              "negative seed", "robustness results of another lab")
 
 
 def _argv(argv, d):
@@ -326,7 +477,8 @@ def test_through_the_command_stderr_is_one_line_and_stdout_clean(name, d):
                           timeout=300)
     assert proc.returncode == 2
     assert proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and fragment in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert fragment.replace("{d}", str(d)) in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr
 
 
@@ -454,9 +606,12 @@ def test_a_disk_that_fills_during_the_run_keeps_what_was_written(small_disk):
         if rel.endswith(".csv"):
             rows = np.loadtxt(out / rel, delimiter=",", skiprows=1)
             assert rows.shape[0] > 1000
-    saved = json.loads((out / "results.json").read_text())  # written first: the results
-    assert saved["lab"] == CART and "identification" in saved
+    # each stage is written as it ends: the first write that fails ends the run there, and
+    # results.json says what failed and which stages are whole (never a judged result)
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["lab"] == CART and saved["status"] == "failed" and "summary" not in saved
     assert saved["output_failures"][0]["what"].startswith("data/")
+    assert saved["stages_written"] == marker["stages"]
 
 
 def _lock_pid(out: Path):

@@ -142,8 +142,9 @@ def test_cli_tune_confirms_on_the_twin(capsys):
     res = tune(problem)
     assert out["K"] == pytest.approx(res.K.tolist(), rel=1e-12)
     again = confirm_on_rig(problem, res, seed=0)
-    assert again["specs"]["settling_time"]["value"] == pytest.approx(
-        out["rig"]["specs"]["settling_time"]["value"], abs=1e-12)
+    for key, spec in again["specs"].items():  # the same twin run (inf: it never settled)
+        got, want = float(spec["value"]), float(out["rig"]["specs"][key]["value"])
+        assert got == want or abs(got - want) <= 1e-12, key
 
 
 def test_cli_sweep_table_and_plot(capsys, tmp_path):

@@ -80,13 +80,16 @@ class RigTunedDesign:
                 "on_the_rig": self.simulation_on_rig.to_dict()}
 
 
-def _tune_q3(model: LinearModel, setup: TrackingSetup, make_controller, plant: Callable[[], Rig],
-             name: str, base_q, bounds) -> RigTuningResult:
+def _tune_q3(model: LinearModel, setup: TrackingSetup, make_controller,
+             track: Callable[[str, Any], TrackingStage], name: str, base_q,
+             bounds) -> RigTuningResult:
     limits = {s.metric: s.limit for s in setup.specs}
+    count = [0]
 
     def trial(q):
+        count[0] += 1
         gain = lqr(model, Q=np.diag(q), R=rd.LINK_R).gain
-        stage = run_tracking(name, plant(), make_controller(gain), setup)
+        stage = track(f"{name}_{count[0]}", make_controller(gain))
         return setup.spec_values(stage.metrics), stage.run
 
     return tune_weight_on_rig(
@@ -101,29 +104,34 @@ def tune_in_simulation(model: LinearModel, setup: TrackingSetup, *,
     """``q3`` of :data:`~flexlab.labs.rotary_designs.LINK_SIM_Q` bisected on the model's
     overshoot: the simulation's design and its trials (see
     :func:`tune_in_simulation_then_on_rig`)."""
-    tuning = _tune_q3(model, setup, make_controller, simulation_rig, "simulation_tuning_trial",
+    def simulate(name: str, ctrl) -> TrackingStage:
+        return run_tracking(name, simulation_rig(), ctrl, setup)
+
+    tuning = _tune_q3(model, setup, make_controller, simulate, "simulation_tuning_trial",
                       rd.LINK_SIM_Q, rd.LINK_SIM_Q3_BOUNDS)
     return lqr(model, Q=np.diag(tuning.chosen.q), R=rd.LINK_R), tuning
 
 
 def tune_in_simulation_then_on_rig(
-        model: LinearModel, rig: Rig, setup: TrackingSetup, *,
+        model: LinearModel, setup: TrackingSetup, *,
         make_controller: Callable[[np.ndarray], Any], simulation_rig: Callable[[], Rig],
+        on_rig: Callable[[str, Any, str], TrackingStage],
         say: Callable[[str], None] = lambda msg: None) -> RigTunedDesign:
-    """Tune ``q3`` in simulation, run that design on ``rig``, tune ``q3`` on ``rig``.
+    """Tune ``q3`` in simulation, run that design on the rig, tune ``q3`` on the rig.
 
     Parameters
     ----------
     model : LinearModel
         The identified design model.
-    rig : Rig
-        The rig (the twin, or a real one).
     setup : TrackingSetup
         The lab's tracking experiment (setpoint, band, specs, limits).
     make_controller : callable
         ``make_controller(gain)``: the lab's full-state controller for ``gain``.
     simulation_rig : callable
         A fresh rig of the model for each simulated trial.
+    on_rig : callable
+        ``on_rig(stage_name, controller, what) -> TrackingStage``: one tracking stage on
+        the rig (the twin or a real one; the lab asks the person first and keeps the run).
     say : callable
         Progress messages.
 
@@ -134,11 +142,15 @@ def tune_in_simulation_then_on_rig(
     say("tuning q3 in simulation (bisection on the overshoot)")
     sim_design, sim_tuning = tune_in_simulation(model, setup, make_controller=make_controller,
                                                 simulation_rig=simulation_rig)
-    say("the simulation's design on the rig")
-    on_rig = run_tracking("full_state_simulation_design", rig,
-                          make_controller(sim_design.gain), setup)
+    sim_on_rig = on_rig("full_state_simulation_design", make_controller(sim_design.gain),
+                        "the simulation's design")
     say("tuning q3 on the rig (bisection on the measured overshoot)")
-    rig_tuning = _tune_q3(model, setup, make_controller, lambda: rig, "rig_tuning_trial",
+    trials = rd.LINK_TUNING_TRIALS
+
+    def rig_trial(name: str, ctrl) -> TrackingStage:
+        return on_rig(name, ctrl, f"tuning trial {name.rsplit('_', 1)[1]} of {trials}")
+
+    rig_tuning = _tune_q3(model, setup, make_controller, rig_trial, "rig_tuning_trial",
                           rd.LINK_RIG_Q, rd.LINK_RIG_Q3_BOUNDS)
     design = lqr(model, Q=np.diag(rig_tuning.chosen.q), R=rd.LINK_R)
-    return RigTunedDesign(sim_design, sim_tuning, on_rig, rig_tuning, design)
+    return RigTunedDesign(sim_design, sim_tuning, sim_on_rig, rig_tuning, design)

@@ -159,9 +159,8 @@ class MetricArrays(NamedTuple):
     ``win (N,)`` the window of each sample (-1: none); per window ``tail`` (first
     sample of the last 10 %), ``final`` and ``size`` of the step, ``band_abs`` (the
     absolute settling band); ``signal``, ``deflection`` the readings measured (index
-    into the rig's readings; ``deflection`` -1 for none); a ``deflection_ref`` >= 0 makes
-    the deflection the difference ``readings[deflection] - readings[deflection_ref]``
-    (the cart's spring ``dx = x_2 - x_c``).
+    into the rig's readings; ``deflection`` -1 for none); ``deflection_ref`` a reading
+    subtracted from the deflection (-1 for none: the cart's ``dx = x_2 - x_c``).
     """
 
     win: np.ndarray
@@ -171,12 +170,16 @@ class MetricArrays(NamedTuple):
     band_abs: np.ndarray
     signal: int
     deflection: int
-    deflection_ref: int = -1
+    deflection_ref: int
 
 
-def metric_arrays(windows, signal: int, deflection: int,
-                  deflection_ref: int = -1) -> MetricArrays:
-    """:class:`MetricArrays` of a :class:`flexlab.sim.engine.MetricWindows`."""
+def metric_arrays(windows, signal: int, deflection: int, deflection_ref: int = -1
+                  ) -> MetricArrays:
+    """:class:`MetricArrays` of a :class:`flexlab.sim.engine.MetricWindows`.
+
+    The deflection measured is reading ``deflection`` less reading ``deflection_ref``
+    when that is given (``>= 0``).
+    """
     return MetricArrays(np.ascontiguousarray(windows.sample_window(), dtype=np.int64),
                         np.ascontiguousarray(windows.tail, dtype=np.int64),
                         np.ascontiguousarray(windows.final, dtype=float),
