@@ -61,6 +61,7 @@ _UNITS = {
     "v": ("voltage", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3), "cm": ("length", 1e-2),
     "m/s": ("speed", 1.0), "m_per_s": ("speed", 1.0), "mm/s": ("speed", 1e-3),
     "mm_per_s": ("speed", 1e-3),
+    "m_s": ("length-time", 1.0), "m*s": ("length-time", 1.0),  # an integral of a position
 }
 _QUANTITY = {"s": "time", "rad": "angle", "rad/s": "rate", "V": "voltage", "m": "length",
              "m/s": "speed"}

@@ -189,3 +189,20 @@ def test_the_report_command_rebuilds_the_folder_and_keeps_unchanged_pngs(lab, ca
     figures = sorted(f for f in marker["files"] if f.startswith("figures/"))
     assert figures == sorted(f"figures/{p.name}" for p in (out / "figures").iterdir())
     assert "report.html" in marker["files"] and "report.pdf" not in marker["files"]
+
+
+def test_report_rebuilds_a_folder_written_by_flexlab_run(tmp_path, capsys):
+    """The command-line run writes each rig run as it ends, before the tracking stage adds
+    its derived signals (the cart's dx = x_2 - x_c): the rebuild derives them again and
+    reads the LQI's integral column (``integral_error_m_s``) by its own name."""
+    from flexlab.cli import main
+    from flexlab.datafiles import read_run
+
+    out = tmp_path / "cart"
+    assert main(["run", "linear-flexible-joint", "--out", str(out)]) == 0
+    rig = read_run(out / "data" / "lqi_rig.csv")
+    assert "integral_error" in rig.signals and "integral_error_m" not in rig.signals
+    tables = read_tables((out / "report.html").read_text())
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    assert read_tables((out / "report.html").read_text()) == tables

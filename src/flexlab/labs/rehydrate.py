@@ -72,6 +72,9 @@ def _stages(results, runs, setup) -> dict[str, TrackingStage]:
 
 
 def _result(lab, results, runs, *, params, config, parts, stages, extras=None) -> LabResult:
+    # a stage's run carries the setup's derived signals (the cart's dx), which a rig's
+    # data file, written as the run ended, does not
+    runs = {**runs, **{name: stage.run for name, stage in stages.items()}}
     return LabResult(lab=lab, config=config, rig=dict(results.get("rig", {})),
                      nominal=lab.nominal_parameters(), parameters=params,
                      model=lab.linear_model(params), parts=parts, stages=stages, runs=dict(runs),
