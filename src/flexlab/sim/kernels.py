@@ -36,6 +36,7 @@ import numpy as np
 
 from flexlab.sim import kernels42
 from flexlab.sim.jit import have_numba, jit
+from flexlab.sim.kernel_windows import fresh_metrics, next_window, store_window, window_sample
 
 #: numba is importable (the compiled kernels can be tried; each call decides on its own).
 HAVE_NUMBA = have_numba()
@@ -107,8 +108,7 @@ def kernel_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
     """One run after the other (run-major), any number of states and positions."""
     Ad, Bd, Cp, x0 = Pl
     gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt = Ct
-    win, tail, final, size, band_abs, defl = Wn
-    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
+    win, defl = Wn.win, Wn.defl
     record, rec_pos, rec_vel, rec_u, rec_x = Rec
     n_plants, n = Ad.shape[0], Ad.shape[1]
     p, ng = Cp.shape[1], gain.shape[1]
@@ -130,9 +130,8 @@ def kernel_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
             zint = 0.0
             st = -1
             cw = -1
-            m_last, m_e0, m_e1 = -1, 0.0, 0.0
-            m_over, m_defl, m_volt, m_tail = -np.inf, 0.0, 0.0, 0.0
-            fin, lim, sgn, t0w = 0.0, 0.0, 1.0, 0
+            m = fresh_metrics()
+            tg = (0.0, 0.0, 1.0, 0)
             for k in range(nk):
                 ref = setpoint[k]
                 for i in range(p):
@@ -180,36 +179,10 @@ def kernel_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
                         rec_x[k, pl, j, g] = x[j]
                 w = win[k]
                 if w != cw:  # a new window: store the finished one, start the next
-                    if cw >= 0:
-                        out_last[cw, pl, g] = m_last
-                        out_e0[cw, pl, g] = m_e0
-                        out_e1[cw, pl, g] = m_e1
-                        out_over[cw, pl, g] = m_over
-                        out_defl[cw, pl, g] = m_defl
-                        out_volt[cw, pl, g] = m_volt
-                        out_tail[cw, pl, g] = m_tail
+                    m, tg = next_window(Out, Wn, cw, w, pl, g, m, tg)
                     cw = w
-                    m_last, m_e0, m_e1 = -1, 0.0, 0.0
-                    m_over, m_defl, m_volt, m_tail = -np.inf, 0.0, 0.0, 0.0
-                    if w >= 0:
-                        fin = final[w]
-                        lim = band_abs[w]
-                        sgn = 1.0 if size[w] > 0 else -1.0
-                        t0w = tail[w]
                 if w >= 0:
-                    err = raw[0] - fin
-                    aerr = abs(err)
-                    if aerr > lim:
-                        m_last = k
-                        m_e0 = aerr
-                    elif m_last == k - 1:
-                        m_e1 = aerr
-                    m_over = max(m_over, sgn * err)
-                    if defl >= 0:
-                        m_defl = max(m_defl, abs(raw[defl]))
-                    m_volt = max(m_volt, abs(u))
-                    if k >= t0w:
-                        m_tail += raw[0]
+                    m = window_sample(m, tg, k, raw[0], abs(raw[defl]) if defl >= 0 else 0.0, u)
                 for i in range(n):
                     acc = 0.0
                     for j in range(n):
@@ -218,14 +191,8 @@ def kernel_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
                 for i in range(n):
                     x[i] = xn[i]
             if cw >= 0:
-                out_last[cw, pl, g] = m_last
-                out_e0[cw, pl, g] = m_e0
-                out_e1[cw, pl, g] = m_e1
-                out_over[cw, pl, g] = m_over
-                out_defl[cw, pl, g] = m_defl
-                out_volt[cw, pl, g] = m_volt
-                out_tail[cw, pl, g] = m_tail
-            stop[pl, g] = st
+                store_window(Out, cw, pl, g, m)
+            Out.stop[pl, g] = st
 
 
 def kernel_numpy(Pl, Ct, Wn, Out, Rec) -> None:

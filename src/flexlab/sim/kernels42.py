@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from flexlab.sim.jit import jit, prange
+from flexlab.sim.kernel_windows import fresh_metrics, next_window, store_window, window_sample
 
 
 @jit(inline=True)
@@ -48,28 +49,57 @@ def _coeffs42(A, Bv, C, k0, k1, k2, k3, kig, fa0, fa1, fb0, fb1, dt):  # pragma:
             lv0 * fa0, lv1 * fa1, lb)
 
 
+@jit(inline=True)
+def _sizes42(Pl, Ct):  # pragma: no cover - compiled by numba
+    # plants, gains, samples; the filter coefficients and the limits of both positions
+    return (Pl.Ad.shape[0], Ct.gain.shape[1], Ct.setpoint.shape[0], Ct.fa[0], Ct.fa[1],
+            Ct.fb[0], Ct.fb[1], Ct.limit[0], Ct.limit[1])
+
+
+@jit(inline=True)
+def _plant42(A, Bv):  # pragma: no cover - compiled by numba
+    # the entries of Ad and Bd of one plant, row by row
+    return (A[0, 0], A[0, 1], A[0, 2], A[0, 3], A[1, 0], A[1, 1], A[1, 2], A[1, 3],
+            A[2, 0], A[2, 1], A[2, 2], A[2, 3], A[3, 0], A[3, 1], A[3, 2], A[3, 3],
+            Bv[0], Bv[1], Bv[2], Bv[3])
+
+
+@jit(inline=True)
+def _start42(A, Bv, C, Ct, x0, pl, j):  # pragma: no cover - compiled by numba
+    # run (pl, j) before its first sample: its state, the zeros of its positions, its
+    # first demand and the coefficients of its folded update (see _coeffs42)
+    k0, kig, dt = Ct.gain[0, j], Ct.ki[j], Ct.dt
+    (lx0, lx1, lx2, lx3, lp0, lp1, al0, al1, al2, al3, be0, be1, ga0, ga1,
+     lb) = _coeffs42(A, Bv, C, k0, Ct.gain[1, j], Ct.gain[2, j], Ct.gain[3, j], kig,
+                     Ct.fa[0], Ct.fa[1], Ct.fb[0], Ct.fb[1], dt)
+    x0_, x1_, x2_, x3_ = x0[pl, 0, j], x0[pl, 1, j], x0[pl, 2, j], x0[pl, 3, j]
+    z0 = x0_ if Ct.zero_mask[0] else 0.0
+    z1 = x1_ if Ct.zero_mask[1] else 0.0
+    cz = k0 * z0 + Ct.gain[1, j] * z1
+    u = ((lx0 * x0_ + lx1 * x1_) + (lx2 * x2_ + lx3 * x3_)) \
+        + (lp0 * x0_ + lp1 * x1_) + (k0 * Ct.setpoint[0] + cz)
+    return (x0_, x1_, x2_, x3_, u, al0, al1, al2, al3, be0, be1, ga0, ga1, lb, k0, kig,
+            cz + kig * dt * z0, z0)
+
+
 @jit(fastmath={"contract"})
 def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
     """Run-major, ``n = 4`` and ``p = 2`` unrolled, the folded update of ``_coeffs42``."""
-    Ad, Bd, Cp, x0 = Pl
-    gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt = Ct
-    win, tail, final, size, band_abs, defl = Wn
-    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
+    setpoint, vmax, dt = Ct.setpoint, Ct.vmax, Ct.dt
+    win, defl = Wn.win, Wn.defl
     record, rec_pos, rec_vel, rec_u, rec_x = Rec
     # run-major, n = 4 and p = 2 unrolled into locals, the folded update (see _coeffs42);
     # the positions are the first two states (C = [I 0], checked by the engine)
-    n_plants, ng, nk = Ad.shape[0], gain.shape[1], setpoint.shape[0]
-    fa0, fa1, fb0, fb1 = fa[0], fa[1], fb[0], fb[1]
-    lim0, lim1 = limit[0], limit[1]
+    n_plants, ng, nk, fa0, fa1, fb0, fb1, lim0, lim1 = _sizes42(Pl, Ct)
     inf = np.inf
     for pl in range(n_plants):
-        A, Bv, C = Ad[pl], Bd[pl], Cp[pl]
-        a00, a01, a02, a03 = A[0, 0], A[0, 1], A[0, 2], A[0, 3]
-        a10, a11, a12, a13 = A[1, 0], A[1, 1], A[1, 2], A[1, 3]
-        a20, a21, a22, a23 = A[2, 0], A[2, 1], A[2, 2], A[2, 3]
-        a30, a31, a32, a33 = A[3, 0], A[3, 1], A[3, 2], A[3, 3]
-        b0, b1, b2, b3 = Bv[0], Bv[1], Bv[2], Bv[3]
+        A, Bv, C = Pl.Ad[pl], Pl.Bd[pl], Pl.Cp[pl]
+        (a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33,
+         b0, b1, b2, b3) = _plant42(A, Bv)
         for g in range(ng):
+            # the start of _start42 written out: moved there, this loop's compiled code
+            # rounds differently (by an ulp) from the reference it is tested against
+            gain, ki, zero_mask, x0 = Ct.gain, Ct.ki, Ct.zero_mask, Pl.x0
             k0 = gain[0, g]
             kig = ki[g]
             (lx0, lx1, lx2, lx3, lp0, lp1, al0, al1, al2, al3, be0, be1, ga0, ga1,
@@ -82,16 +112,13 @@ def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by num
             z1 = rp1 if zero_mask[1] else 0.0
             cz = k0 * z0 + gain[1, g] * z1
             c1 = cz + kig * dt * z0
-            v0 = 0.0
-            v1 = 0.0
-            zint = 0.0
             u = ((lx0 * x0_ + lx1 * x1_) + (lx2 * x2_ + lx3 * x3_)) \
                 + (lp0 * rp0 + lp1 * rp1) + (k0 * setpoint[0] + cz)
+            v0, v1, zint = 0.0, 0.0, 0.0
             st = -1
             cw = -1
-            m_last, m_e0, m_e1 = -1, 0.0, 0.0
-            m_over, m_defl, m_volt, m_tail = -inf, 0.0, 0.0, 0.0
-            fin, lim, sgn, t0w = 0.0, inf, 1.0, nk
+            m = fresh_metrics()
+            tg = (0.0, inf, 1.0, nk)
             for k in range(nk):
                 ref = setpoint[k]
                 refn = setpoint[k + 1] if k + 1 < nk else ref
@@ -104,7 +131,7 @@ def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by num
                 if (st >= 0) | ~((abs(r0) <= lim0) & (abs(r1) <= lim1) & (abs(u) < inf)):
                     if st < 0:  # a branch (the store keeps it one): off the critical path
                         st = k
-                        stop[pl, g] = k
+                        Out.stop[pl, g] = k
                     ap = 0.0
                 if record:
                     rec_u[k, pl, g] = u
@@ -118,36 +145,11 @@ def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by num
                     rec_x[k, pl, 3, g] = x3_
                 w = win[k]
                 if w != cw:  # a new window: store the finished one, start the next
-                    if cw >= 0:
-                        out_last[cw, pl, g] = m_last
-                        out_e0[cw, pl, g] = m_e0
-                        out_e1[cw, pl, g] = m_e1
-                        out_over[cw, pl, g] = m_over
-                        out_defl[cw, pl, g] = m_defl
-                        out_volt[cw, pl, g] = m_volt
-                        out_tail[cw, pl, g] = m_tail
+                    m, tg = next_window(Out, Wn, cw, w, pl, g, m, tg)
                     cw = w
-                    m_last, m_e0, m_e1 = -1, 0.0, 0.0
-                    m_over, m_defl, m_volt, m_tail = -inf, 0.0, 0.0, 0.0
-                    if w >= 0:
-                        fin = final[w]
-                        lim = band_abs[w]
-                        sgn = 1.0 if size[w] > 0 else -1.0
-                        t0w = tail[w]
                 # outside a window the sums run too; they are reset before the next one
-                err = r0 - fin
-                aerr = abs(err)
-                if aerr > lim:
-                    m_last = k
-                    m_e0 = aerr
-                elif m_last == k - 1:
-                    m_e1 = aerr
-                m_over = max(m_over, sgn * err)
-                if defl >= 0:
-                    m_defl = max(m_defl, abs(r0 if defl == 0 else r1))
-                m_volt = max(m_volt, abs(u))
-                if k >= t0w:
-                    m_tail += r0
+                m = window_sample(m, tg, k, r0, abs(r0 if defl == 0 else r1) if defl >= 0
+                                  else 0.0, u)
                 # the terms known before this sample first: x and sat(u) last
                 u = (((be0 * rp0 + be1 * rp1) + (ga0 * v0 + ga1 * v1))
                      + ((k0 * refn + kig * (zint + dt * ref)) + c1)) \
@@ -159,14 +161,8 @@ def kernel42_scalar(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by num
                 x0_, x1_, x2_, x3_ = n0, n1, n2, n3
                 rp0, rp1, v0, v1, zint = r0, r1, vn0, vn1, zn
             if cw >= 0:
-                out_last[cw, pl, g] = m_last
-                out_e0[cw, pl, g] = m_e0
-                out_e1[cw, pl, g] = m_e1
-                out_over[cw, pl, g] = m_over
-                out_defl[cw, pl, g] = m_defl
-                out_volt[cw, pl, g] = m_volt
-                out_tail[cw, pl, g] = m_tail
-            stop[pl, g] = st
+                store_window(Out, cw, pl, g, m)
+            Out.stop[pl, g] = st
 
 
 #: Gains per block of the n = 4, p = 2 batch kernel (its per-run state, ~30 doubles a
@@ -177,25 +173,24 @@ BLOCK42 = 128
 @jit(parallel=True, fastmath={"contract"})
 def kernel42_batch(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numba
     """Time-major over blocks of gains on the cores, the folded update of ``_coeffs42``."""
-    Ad, Bd, Cp, x0 = Pl
-    gain, ki, zero_mask, fa, fb, limit, setpoint, vmax, dt = Ct
-    win, tail, final, size, band_abs, defl = Wn
-    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
+    setpoint, vmax, dt = Ct.setpoint, Ct.vmax, Ct.dt
     record, rec_pos, rec_vel, rec_u, rec_x = Rec
     # time-major over blocks of gains, n = 4 and p = 2, the folded update of _coeffs42:
     # one branch-free loop body per sample over the block.  Every per-run quantity lives
     # in one flat array F at offsets that are multiples of the (constant) block size, so
     # the compiler sees that the rows do not overlap and vectorizes the loop over gains.
     # The positions are the first two states (C = [I 0], checked by the engine).
-    n_plants, ng, nk = Ad.shape[0], gain.shape[1], setpoint.shape[0]
-    fa0, fa1, fb0, fb1 = fa[0], fa[1], fb[0], fb[1]
-    lim0, lim1 = limit[0], limit[1]
+    n_plants, ng, nk, fa0, fa1, fb0, fb1, lim0, lim1 = _sizes42(Pl, Ct)
     inf = np.inf
     bs = BLOCK42
-    d1 = defl == 1
-    dlim = inf if defl >= 0 else 0.0  # with no deflection signal: 0 (never the maximum)
+    d1 = Wn.defl == 1
+    dlim = inf if Wn.defl >= 0 else 0.0  # with no deflection signal: 0 (never the maximum)
     n_blocks = (ng + bs - 1) // bs
+    out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail, stop = Out
     for task in prange(n_plants * n_blocks):  # blocks are independent: one per thread
+        # the outputs as a tuple of the arrays themselves (a tuple argument's arrays are
+        # copied into the threads: written there, they are lost)
+        outs = (out_last, out_e0, out_e1, out_over, out_defl, out_volt, out_tail)
         pl = task // n_blocks
         b0_ = (task % n_blocks) * bs
         m = min(bs, ng - b0_)
@@ -204,67 +199,32 @@ def kernel42_batch(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numb
         # 10-13 al, 14-15 be, 16-17 ga, 18 lb, 19 k0, 20 ki, 21 c1, 22 z0,
         # 23-28 metrics e0, e1, over, defl, volt, tail
         Iv = np.zeros(2 * BLOCK42, dtype=np.int64)  # stop sample, last sample outside band
-        A, Bv, C = Ad[pl], Bd[pl], Cp[pl]
-        a00, a01, a02, a03 = A[0, 0], A[0, 1], A[0, 2], A[0, 3]
-        a10, a11, a12, a13 = A[1, 0], A[1, 1], A[1, 2], A[1, 3]
-        a20, a21, a22, a23 = A[2, 0], A[2, 1], A[2, 2], A[2, 3]
-        a30, a31, a32, a33 = A[3, 0], A[3, 1], A[3, 2], A[3, 3]
-        b0, b1, b2, b3 = Bv[0], Bv[1], Bv[2], Bv[3]
+        A, Bv, C = Pl.Ad[pl], Pl.Bd[pl], Pl.Cp[pl]
+        (a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33,
+         b0, b1, b2, b3) = _plant42(A, Bv)
         for g in range(m):
-            j = b0_ + g
-            k0 = gain[0, j]
-            kig = ki[j]
-            (lx0, lx1, lx2, lx3, lp0, lp1, al0, al1, al2, al3, be0, be1, ga0, ga1,
-             lb) = _coeffs42(A, Bv, C, k0, gain[1, j], gain[2, j], gain[3, j], kig,
-                             fa0, fa1, fb0, fb1, dt)
-            x0_, x1_, x2_, x3_ = x0[pl, 0, j], x0[pl, 1, j], x0[pl, 2, j], x0[pl, 3, j]
-            rp0 = x0_
-            rp1 = x1_
-            z0 = rp0 if zero_mask[0] else 0.0
-            z1 = rp1 if zero_mask[1] else 0.0
-            cz = k0 * z0 + gain[1, j] * z1
-            F[g], F[bs + g], F[2 * bs + g], F[3 * bs + g] = x0_, x1_, x2_, x3_
-            F[4 * bs + g], F[5 * bs + g] = rp0, rp1
+            (F[g], F[bs + g], F[2 * bs + g], F[3 * bs + g], F[9 * bs + g], F[10 * bs + g],
+             F[11 * bs + g], F[12 * bs + g], F[13 * bs + g], F[14 * bs + g], F[15 * bs + g],
+             F[16 * bs + g], F[17 * bs + g], F[18 * bs + g], F[19 * bs + g], F[20 * bs + g],
+             F[21 * bs + g], F[22 * bs + g]) = _start42(A, Bv, C, Ct, Pl.x0, pl, b0_ + g)
+            F[4 * bs + g], F[5 * bs + g] = F[g], F[bs + g]
             F[6 * bs + g], F[7 * bs + g], F[8 * bs + g] = 0.0, 0.0, 0.0
-            F[9 * bs + g] = ((lx0 * x0_ + lx1 * x1_) + (lx2 * x2_ + lx3 * x3_)) \
-                + (lp0 * rp0 + lp1 * rp1) + (k0 * setpoint[0] + cz)
-            F[10 * bs + g], F[11 * bs + g], F[12 * bs + g], F[13 * bs + g] = (
-                al0, al1, al2, al3)
-            F[14 * bs + g], F[15 * bs + g], F[16 * bs + g], F[17 * bs + g] = (
-                be0, be1, ga0, ga1)
-            F[18 * bs + g], F[19 * bs + g], F[20 * bs + g] = lb, k0, kig
-            F[21 * bs + g], F[22 * bs + g] = cz + kig * dt * z0, z0
             Iv[g] = -1
         cw = -1
-        fin, lim, sgn, t0w = 0.0, inf, 1.0, nk
+        tg = (0.0, inf, 1.0, nk)
         for k in range(nk + 1):
-            w = win[k] if k < nk else -2
+            w = Wn.win[k] if k < nk else -2
             if w != cw:  # a new window: store the finished one, start the next
-                if cw >= 0:
-                    for g in range(m):
-                        out_last[cw, pl, b0_ + g] = Iv[bs + g]
-                        out_e0[cw, pl, b0_ + g] = F[23 * bs + g]
-                        out_e1[cw, pl, b0_ + g] = F[24 * bs + g]
-                        out_over[cw, pl, b0_ + g] = F[25 * bs + g]
-                        out_defl[cw, pl, b0_ + g] = F[26 * bs + g]
-                        out_volt[cw, pl, b0_ + g] = F[27 * bs + g]
-                        out_tail[cw, pl, b0_ + g] = F[28 * bs + g]
-                cw = w
                 for g in range(m):
-                    Iv[bs + g] = -1
-                    F[23 * bs + g] = 0.0
-                    F[24 * bs + g] = 0.0
-                    F[25 * bs + g] = -inf
-                    F[26 * bs + g] = 0.0
-                    F[27 * bs + g] = 0.0
-                    F[28 * bs + g] = 0.0
-                if w >= 0:
-                    fin = final[w]
-                    lim = band_abs[w]
-                    sgn = 1.0 if size[w] > 0 else -1.0
-                    t0w = tail[w]
+                    fresh, tg = next_window(outs, Wn, cw, w, pl, b0_ + g, (
+                        Iv[bs + g], F[23 * bs + g], F[24 * bs + g], F[25 * bs + g],
+                        F[26 * bs + g], F[27 * bs + g], F[28 * bs + g]), tg)
+                    (Iv[bs + g], F[23 * bs + g], F[24 * bs + g], F[25 * bs + g],
+                     F[26 * bs + g], F[27 * bs + g], F[28 * bs + g]) = fresh
+                cw = w
             if k == nk:
                 break
+            fin, lim, sgn, t0w = tg
             ref = setpoint[k]
             refn = setpoint[k + 1] if k + 1 < nk else ref
             tf = k >= t0w
