@@ -45,6 +45,26 @@ FIRST_CALL_S = jit_first_call_s
 BAND_RULES = ("step", "level")
 
 
+def batch_models(models) -> list[LinearModel]:
+    """``models`` (one :class:`LinearModel` or several) as the list a batch steps.
+
+    Raises
+    ------
+    DesignError
+        For no model, models whose states or outputs differ, or one with feedthrough.
+    """
+    models = [models] if isinstance(models, LinearModel) else list(models)
+    if not models:
+        raise DesignError("the engine needs at least one plant model")
+    ref = models[0]
+    for m in models:
+        if m.states != ref.states or m.outputs != ref.outputs:
+            raise DesignError("the plants of a batch must have the same states and outputs")
+        if np.any(m.D != 0):
+            raise DesignError("the engine needs plants without feedthrough (D = 0)")
+    return models
+
+
 def discretize_batch(models: Sequence[LinearModel], sample_time_s: float
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH of single-input models: ``Ad (P, n, n)``, ``Bd (P, n)``."""
@@ -235,15 +255,8 @@ class ClosedLoopEngine:
                  derivative_cutoff_rad_s, zero_at_start: Sequence[str] = (),
                  max_voltage_V: float = 10.0, limits: Mapping[str, float] | None = None,
                  deflection: str | None = None, x0=None) -> None:
-        models = [models] if isinstance(models, LinearModel) else list(models)
-        if not models:
-            raise DesignError("the engine needs at least one plant model")
+        models = batch_models(models)
         ref = models[0]
-        for m in models:
-            if m.states != ref.states or m.outputs != ref.outputs:
-                raise DesignError("the plants of a batch must have the same states and outputs")
-            if np.any(m.D != 0):
-                raise DesignError("the engine needs plants without feedthrough (D = 0)")
         self.positions = tuple(positions)
         unknown = [p for p in self.positions if p not in ref.outputs]
         if unknown:

@@ -19,9 +19,14 @@ import numpy as np
 
 from flexlab.control.linear_form import LinearControllerForm
 from flexlab.errors import DesignError
-from flexlab.linear import LinearModel
 from flexlab.sim import form_model
-from flexlab.sim.engine import BatchResult, MetricWindows, discretize_batch, finish_metrics
+from flexlab.sim.engine import (
+    BatchResult,
+    MetricWindows,
+    batch_models,
+    discretize_batch,
+    finish_metrics,
+)
 from flexlab.sim.form_kernels import metric_arrays, pack_forms
 from flexlab.sim.jit import call_compiled
 
@@ -64,15 +69,8 @@ class FormEngine:
 
     def __init__(self, models, *, sample_time_s: float, max_voltage_V: float = 10.0,
                  limits: Mapping[str, float] | None = None, x0=None) -> None:
-        models = [models] if isinstance(models, LinearModel) else list(models)
-        if not models:
-            raise DesignError("the engine needs at least one plant model")
+        models = batch_models(models)
         ref = models[0]
-        for m in models:
-            if m.states != ref.states or m.outputs != ref.outputs:
-                raise DesignError("the plants of a batch must have the same states and outputs")
-            if np.any(m.D != 0):
-                raise DesignError("the engine needs plants without feedthrough (D = 0)")
         self.models = models
         self.outputs = tuple(ref.outputs)
         self.dt = float(sample_time_s)

@@ -7,6 +7,10 @@ it: :func:`form_start` (the state from the first reading), :func:`form_demand`,
 metrics of a tracking run are accumulated while the loop runs by
 :func:`metrics_update` and :func:`metrics_close`, with the rules of
 :func:`flexlab.analysis.step_metrics.tracking_metrics` (as in the engine's kernels).
+A plant's loop (:mod:`flexlab.sim.form_model` and the twins) keeps its run's work arrays
+in a :class:`LoopScratch` (:func:`loop_scratch`), its records in a :class:`LoopRecords`
+(:func:`no_records` in a batch), steps the controller with :func:`loop_stops` and
+ends with :func:`loop_close`.
 
 The helpers loop over the form's small sizes (``m <= ~12``) in the order of the
 reference executor :func:`flexlab.control.linear_form.execute_form`.
@@ -22,8 +26,9 @@ import numpy as np
 from flexlab.control.linear_form import LinearControllerForm
 from flexlab.sim.jit import jit
 
-__all__ = ["FormArrays", "MetricArrays", "control_step", "form_advance", "form_demand",
-           "form_signal", "form_start", "metric_arrays", "metrics_close", "metrics_update",
+__all__ = ["FormArrays", "LoopRecords", "LoopScratch", "MetricArrays", "control_step",
+           "form_advance", "form_demand", "form_signal", "form_start", "loop_close", "loop_scratch",
+           "loop_stops", "metric_arrays", "metrics_close", "metrics_update", "no_records",
            "pack_forms"]
 
 
@@ -281,3 +286,67 @@ def control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero
         metrics_update(M, acc, state, k, yr, u, mout, run)
     form_advance(F, c, k, z, y, ap, zn)
     return ap, 0
+
+
+class LoopRecords(NamedTuple):
+    """What a recorded run writes per sample (``rec`` False: nothing; the arrays are then
+    placeholders): the readings ``y (N, ny)``, the demand ``u (N,)``, the applied
+    voltage ``a (N,)`` and the form's signals ``s (N, ns)``."""
+
+    rec: bool
+    y: np.ndarray
+    u: np.ndarray
+    a: np.ndarray
+    s: np.ndarray
+
+
+class LoopScratch(NamedTuple):
+    """The work arrays of one run of a plant's loop: the readings ``yr (ny,)``, the
+    positions ``y`` and their zeros, the form's state ``z`` and its scratch ``zn``, the
+    metric sums ``acc (7,)`` and open window ``state (1,)``, and ``applied (1,)``, the
+    voltage the last step applied."""
+
+    yr: np.ndarray
+    y: np.ndarray
+    zero: np.ndarray
+    z: np.ndarray
+    zn: np.ndarray
+    acc: np.ndarray
+    state: np.ndarray
+    applied: np.ndarray
+
+
+@jit()
+def no_records():  # pragma: no cover - compiled
+    """The records of a run that keeps none."""
+    return LoopRecords(False, np.zeros((1, 1)), np.zeros(1), np.zeros(1), np.zeros((1, 1)))
+
+
+@jit()
+def loop_scratch(F, ny, n, run, res):  # pragma: no cover - compiled
+    """A run's :class:`LoopScratch` for ``ny`` readings; ``res[run]`` starts as ``(n, -1,
+    0)``: all ``n`` samples run, no stop."""
+    p, m = F.pos.shape[0], F.A.shape[1]
+    res[run, 0], res[run, 1], res[run, 2] = n, -1, 0
+    return LoopScratch(np.empty(ny), np.empty(p), np.zeros(p), np.empty(m), np.empty(m),
+                       np.zeros(7), np.full(1, -1, dtype=np.int64), np.zeros(1))
+
+
+@jit()
+def loop_stops(F, M, c, k, S, limit, R, mout, run, res):  # pragma: no cover - compiled
+    """:func:`control_step` of sample ``k`` on the readings in ``S.yr``: ``True`` when the
+    run stops there (``res[run]`` then says where and why), else the voltage to apply is
+    ``S.applied[0]``."""
+    ap, kind = control_step(F, M, c, k, S.yr, limit, R.rec, R.y, R.u, R.a, R.s, S.y, S.zero,
+                            S.z, S.zn, S.acc, S.state, mout, run)
+    S.applied[0] = ap
+    if kind:
+        res[run, 0], res[run, 1], res[run, 2] = k + 1, k, kind
+        return True
+    return False
+
+
+@jit()
+def loop_close(S, mout, run):  # pragma: no cover - compiled
+    """The end of a run: its open metric window stored (:func:`metrics_close`)."""
+    metrics_close(S.acc, S.state, mout, run)

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import control_step, metrics_close
+from flexlab.sim.form_kernels import LoopRecords, loop_close, loop_scratch, loop_stops, no_records
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["ModelPlant", "model_batch", "model_run"]
@@ -27,39 +27,25 @@ class ModelPlant(NamedTuple):
 
 
 @jit()
-def _model_one(P, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout, run, res
-               ):  # pragma: no cover - compiled
+def _model_one(P, F, M, v, c, x, n, limit, R, mout, run, res):  # pragma: no cover - compiled
     nx, ny = P.Ad.shape[1], P.C.shape[1]
-    p, m = F.pos.shape[0], F.A.shape[1]
-    yr = np.empty(ny)
-    y = np.empty(p)
-    zero = np.zeros(p)
-    z = np.empty(m)
-    zn = np.empty(m)
+    S = loop_scratch(F, ny, n, run, res)
     xn = np.empty(nx)
-    acc = np.zeros(7)
-    state = np.full(1, -1, dtype=np.int64)
-    done, stop, kind = n, -1, 0
     for k in range(n):
         for i in range(ny):
             a = 0.0
             for j in range(nx):
                 a += P.C[v, i, j] * x[j]
-            yr[i] = a
-        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
-                                z, zn, acc, state, mout, run)
-        if kind:
-            done, stop = k + 1, k
+            S.yr[i] = a
+        if loop_stops(F, M, c, k, S, limit, R, mout, run, res):
             break
         for i in range(nx):
             a = 0.0
             for j in range(nx):
                 a += P.Ad[v, i, j] * x[j]
-            xn[i] = a + P.Bd[v, i] * ap
-        for i in range(nx):
-            x[i] = xn[i]
-    metrics_close(acc, state, mout, run)
-    res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
+            xn[i] = a + P.Bd[v, i] * S.applied[0]
+        x[:] = xn
+    loop_close(S, mout, run)
 
 
 @jit()
@@ -67,17 +53,15 @@ def model_run(P, F, M, x, n, limit, rec_y, rec_u, rec_a, rec_s, mout, res
               ):  # pragma: no cover - compiled
     """One recorded experiment (plant 0, controller 0); ``limit`` is ``(ny + 1,)``: the
     readings' limits and, last, the voltage clip.  See :func:`twin_link.link_run`."""
-    _model_one(P, F, M, 0, 0, x, n, limit, True, rec_y, rec_u, rec_a, rec_s, mout, 0, res)
+    _model_one(P, F, M, 0, 0, x, n, limit, LoopRecords(True, rec_y, rec_u, rec_a, rec_s), mout,
+               0, res)
 
 
 @jit(parallel=True)
 def model_batch(P, F, M, x0, variant, controller, n, limit, mout, res
                 ):  # pragma: no cover - compiled
     """Runs (``variant[r]``, ``controller[r]``) on the cores, metrics only."""
-    dummy2 = np.zeros((1, 1))
-    dummy1 = np.zeros(1)
     for r in prange(variant.shape[0]):
-        v = variant[r]
-        x = x0[v].copy()
-        _model_one(P, F, M, v, controller[r], x, n, limit, False, dummy2, dummy1, dummy1,
-                   dummy2, mout, r, res)
+        R = no_records()  # made per run: a parallel loop takes no tuple in from outside
+        _model_one(P, F, M, variant[r], controller[r], x0[variant[r]].copy(), n, limit, R, mout,
+                   r, res)

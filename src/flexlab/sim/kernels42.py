@@ -284,6 +284,14 @@ def kernel42_batch(Pl, Ct, Wn, Out, Rec):  # pragma: no cover - compiled by numb
             stop[pl, b0_ + g] = Iv[g]
 
 
+@jit(inline=True)
+def _max_nan(m, v):  # pragma: no cover - compiled by numba
+    # the larger of m and v, NaN once either is (as the numpy metrics' np.max)
+    if v > m or v != v:
+        return v if m == m else m
+    return m
+
+
 @jit()
 def finish_metrics(t, step_time, initial, final, wstop, tail, counted, band_abs, last, e0, e1,
                    over, defl, volt, tail_sum, stop, settle, po, sse, agg
@@ -330,18 +338,10 @@ def finish_metrics(t, step_time, initial, final, wstop, tail, counted, band_abs,
             for w in range(nw):
                 if not counted[w]:
                     continue
-                v = settle[w, pl, g]
-                if v > m0 or v != v:
-                    m0 = v if m0 == m0 else m0
-                v = po[w, pl, g]
-                if v > m1 or v != v:
-                    m1 = v if m1 == m1 else m1
-                v = defl[w, pl, g]
-                if v > m3 or v != v:
-                    m3 = v if m3 == m3 else m3
-                v = volt[w, pl, g]
-                if v > m4 or v != v:
-                    m4 = v if m4 == m4 else m4
+                m0 = _max_nan(m0, settle[w, pl, g])
+                m1 = _max_nan(m1, po[w, pl, g])
+                m3 = _max_nan(m3, defl[w, pl, g])
+                m4 = _max_nan(m4, volt[w, pl, g])
                 a = abs(sse[w, pl, g])
                 if bi < 0 or (ba == ba and (a != a or a > ba)):
                     bi, ba = w, a

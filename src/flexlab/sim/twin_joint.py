@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import control_step, metrics_close
+from flexlab.sim.form_kernels import LoopRecords, loop_close, loop_scratch, loop_stops, no_records
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["JointPlant", "joint_batch", "joint_run"]
@@ -111,45 +111,29 @@ def joint_sense(P, v, x, out):  # pragma: no cover - compiled
 
 
 @jit()
-def _joint_one(P, F, M, v, c, x, n, limit, rec, rec_y, rec_u, rec_a, rec_s, mout, run, res
-               ):  # pragma: no cover - compiled
-    p, m = F.pos.shape[0], F.A.shape[1]
-    ny = 2
-    yr = np.empty(ny)
-    y = np.empty(p)
-    zero = np.zeros(p)
-    z = np.empty(m)
-    zn = np.empty(m)
-    acc = np.zeros(7)
-    state = np.full(1, -1, dtype=np.int64)
-    done, stop, kind = n, -1, 0
+def _joint_one(P, F, M, v, c, x, n, limit, R, mout, run, res):  # pragma: no cover - compiled
+    S = loop_scratch(F, 2, n, run, res)
     for k in range(n):
-        joint_sense(P, v, x, yr)
-        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
-                                z, zn, acc, state, mout, run)
-        if kind:
-            done, stop = k + 1, k
+        joint_sense(P, v, x, S.yr)
+        if loop_stops(F, M, c, k, S, limit, R, mout, run, res):
             break
-        joint_advance(P, v, x, ap)
-    metrics_close(acc, state, mout, run)
-    res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
+        joint_advance(P, v, x, S.applied[0])
+    loop_close(S, mout, run)
 
 
 @jit()
 def joint_run(P, F, M, x, n, limit, rec_y, rec_u, rec_a, rec_s, mout, res
               ):  # pragma: no cover - compiled
     """One recorded experiment (variant 0, controller 0); see :func:`twin_link.link_run`."""
-    _joint_one(P, F, M, 0, 0, x, n, limit, True, rec_y, rec_u, rec_a, rec_s, mout, 0, res)
+    _joint_one(P, F, M, 0, 0, x, n, limit, LoopRecords(True, rec_y, rec_u, rec_a, rec_s), mout,
+               0, res)
 
 
 @jit(parallel=True)
 def joint_batch(P, F, M, x0, variant, controller, n, limit, mout, res
                 ):  # pragma: no cover - compiled
     """Runs (``variant[r]``, ``controller[r]``) on the cores, metrics only."""
-    dummy2 = np.zeros((1, 2))
-    dummy1 = np.zeros(1)
     for r in prange(variant.shape[0]):
-        v = variant[r]
-        x = x0[v].copy()
-        _joint_one(P, F, M, v, controller[r], x, n, limit, False, dummy2, dummy1, dummy1,
-                   dummy2, mout, r, res)
+        R = no_records()  # made per run: a parallel loop takes no tuple in from outside
+        _joint_one(P, F, M, variant[r], controller[r], x0[variant[r]].copy(), n, limit, R, mout,
+                   r, res)

@@ -21,7 +21,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlab.sim.form_kernels import control_step, metrics_close
+from flexlab.sim.form_kernels import (
+    LoopRecords,
+    control_step,
+    loop_close,
+    loop_scratch,
+    loop_stops,
+    metrics_close,
+)
 from flexlab.sim.jit import jit, prange
 
 __all__ = ["LinkExperiment", "LinkPlant", "link_batch", "link_run"]
@@ -155,33 +162,20 @@ def link_advance(P, v, E, k_next, x, applied, work, torques):  # pragma: no cove
 
 
 @jit()
-def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, rec, rec_y, rec_u, rec_a, rec_s,
-              rec_x, mout, run, res):  # pragma: no cover - compiled
+def _link_one(P, E, F, M, v, c, x, noise, nr, n, limit, R, rec_x, mout, run, res
+              ):  # pragma: no cover - compiled
     # one experiment: read, check, control, clip, record, advance (run_experiment's order)
-    p, m = F.pos.shape[0], F.A.shape[1]
-    ny = 2
-    yr = np.empty(ny)
-    y = np.empty(p)
-    zero = np.zeros(p)
-    z = np.empty(m)
-    zn = np.empty(m)
+    S = loop_scratch(F, 2, n, run, res)
     work = np.empty(x.shape[0] + P.e.shape[1])
     torques = np.empty(P.e.shape[1])
-    acc = np.zeros(7)
-    state = np.full(1, -1, dtype=np.int64)
-    done, stop, kind = n, -1, 0
     for k in range(n):
-        link_sense(P, v, x, noise[nr, k], E.noise, yr)
-        ap, kind = control_step(F, M, c, k, yr, limit, rec, rec_y, rec_u, rec_a, rec_s, y, zero,
-                                z, zn, acc, state, mout, run)
-        if kind:
-            done, stop = k + 1, k
+        link_sense(P, v, x, noise[nr, k], E.noise, S.yr)
+        if loop_stops(F, M, c, k, S, limit, R, mout, run, res):
             break
         if rec_x.shape[0] > 0:  # the rig's true-state log: the state before the step
             rec_x[k, :] = x
-        link_advance(P, v, E, E.first_sample + k + 1, x, ap, work, torques)
-    metrics_close(acc, state, mout, run)
-    res[run, 0], res[run, 1], res[run, 2] = done, stop, kind
+        link_advance(P, v, E, E.first_sample + k + 1, x, S.applied[0], work, torques)
+    loop_close(S, mout, run)
 
 
 @jit()
@@ -194,8 +188,8 @@ def link_run(P, E, F, M, x, noise, n, limit, rec_y, rec_u, rec_a, rec_s, rec_x, 
     limit or was not finite, 2: the demand was not finite).  ``rec_x (n, states)``
     receives the state before each step (shape ``(0, states)``: not kept).
     """
-    _link_one(P, E, F, M, 0, 0, x, noise, 0, n, limit, True, rec_y, rec_u, rec_a, rec_s,
-              rec_x, mout, 0, res)
+    _link_one(P, E, F, M, 0, 0, x, noise, 0, n, limit,
+              LoopRecords(True, rec_y, rec_u, rec_a, rec_s), rec_x, mout, 0, res)
 
 
 #: Runs stepped together by the batch kernel: their friction recurrences (a chain of
