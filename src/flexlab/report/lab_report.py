@@ -11,7 +11,7 @@ from flexlab.report.meta import ReportOptions
 
 
 def build_report(result, *, figures_dir: Path, options: ReportOptions | None = None,
-                 workers: int | None = 0, reuse_figures: Path | None = None) -> Report:
+                 workers: int | None = None, reuse_figures: Path | None = None) -> Report:
     """The report of ``result`` (a ``LabResult``), its figures saved in ``figures_dir``.
 
     Each figure is written as PNG (200 dpi) and SVG; the SVG is embedded in the page.

@@ -146,7 +146,7 @@ def _replace(folder: Path, tmp: Path, listed: list[str], pdf: bool) -> list[str]
 
 
 def rebuild_report(path: str | os.PathLike, *, options: ReportOptions | None = None,
-                   lab=None, workers: int | None = 0) -> dict[str, Path]:
+                   lab=None, workers: int | None = None) -> dict[str, Path]:
     """Write a new ``report.html`` (and ``report.pdf``) and figures into ``path``.
 
     Parameters
