@@ -98,3 +98,24 @@ def test_bad_controller_options():
     with pytest.raises(ValueError, match="n_samples must be a positive integer"):
         EstimatedStateFeedback([1, 2, 3, 4], estimator=est, positions=("theta", "alpha"),
                                setpoint=[0]).linear_form(0)
+
+
+def test_a_compiled_run_records_the_zero_it_took_as_the_python_loop_does():
+    """The compiled loop hands the zero it took back to the controller, so the run's
+    provenance (and what is computed from it: the link's simulation from the measured
+    initial state) is the Python loop's."""
+    from flexlab.rigs.loop import run_experiment
+    from flexlab.rigs.model_rig import LinearModelRig
+
+    model = linear_model(rotary_flexible_link_nominal().replace(Ks=1.2))
+    described = []
+    for compiled in (True, False):
+        rig = LinearModelRig(model, lab="rotary-flexible-link", sample_time_s=DT,
+                             x0=[0.0, 0.004, 0.0, 0.0], compiled=compiled)
+        c = EstimatedStateFeedback([10.0, -5.0, 1.0, 0.5], estimator=KalmanEstimator(design()),
+                                   positions=("theta", "alpha"), setpoint=[0.2],
+                                   zero_at_start=("alpha",))
+        run = run_experiment(rig, c, duration_s=0.2)
+        described.append(c.describe())
+        assert c.describe()["zeroed_at_start"] == {"alpha": pytest.approx(run["alpha"][0])}
+    assert described[0]["zeroed_at_start"] == described[1]["zeroed_at_start"]

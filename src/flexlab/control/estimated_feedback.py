@@ -109,6 +109,10 @@ class EstimatedStateFeedback:
             out[f"{name}_estimate"] = float(x[i])
         return u, out
 
+    def linear_form_finished(self, zeros: dict[str, float]) -> None:
+        """Take the zeros a compiled run of :meth:`linear_form` took (for :meth:`describe`)."""
+        self.zeros = {name: float(zeros[name]) for name in self.zero_at_start}
+
     def describe(self) -> dict:
         """Provenance of the controller."""
         return {"type": "partial-state feedback" if self.partial else "full-state feedback",
