@@ -17,6 +17,7 @@ import numpy as np
 
 from flexlab.sim.form_kernels import LoopRecords, loop_close, loop_scratch, loop_stops, no_records
 from flexlab.sim.jit import jit, prange
+from flexlab.sim.twin_formulas import spring_pair_torque
 
 __all__ = ["JointPlant", "joint_batch", "joint_run"]
 
@@ -45,21 +46,13 @@ class JointPlant(NamedTuple):
     encoder_step: float
 
 
+_spring_pair_torque = jit()(spring_pair_torque)
+
+
 @jit()
 def joint_spring_torque(P, v, alpha):  # pragma: no cover - compiled
     """Torque of the two springs at deflection ``alpha`` (as ``spring_torque``)."""
-    r, d, l0 = P.r[v], P.d[v], P.l0[v]
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    tau = 0.0
-    for i in range(2):
-        k = P.k1[v] if i == 0 else P.k2[v]
-        side = 1.0 if i == 0 else -1.0
-        dx, dy = r * ca - r, r * sa - side * d
-        length = math.hypot(dx, dy)
-        stretch = length - l0
-        if stretch > 0.0:
-            tau -= k * stretch * (dx * (-r * sa) + dy * (r * ca)) / length
-    return tau
+    return _spring_pair_torque(P.k1[v], P.k2[v], P.r[v], P.d[v], P.l0[v], alpha)
 
 
 @jit()

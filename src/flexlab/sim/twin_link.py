@@ -30,6 +30,7 @@ from flexlab.sim.form_kernels import (
     metrics_close,
 )
 from flexlab.sim.jit import jit, prange
+from flexlab.sim.twin_formulas import smooth_ramp
 
 __all__ = ["LinkExperiment", "LinkPlant", "link_batch", "link_run"]
 
@@ -69,14 +70,7 @@ class LinkExperiment(NamedTuple):
     first_sample: int  # the rig's sample counter at the start (0 after prepare)
 
 
-@jit()
-def _ramp(t, duration):  # pragma: no cover - compiled
-    if duration <= 0.0 or t >= duration:
-        return 1.0, 0.0
-    if t <= 0.0:
-        return 0.0, 0.0
-    arg = math.pi * t / duration
-    return 0.5 * (1.0 - math.cos(arg)), 0.5 * math.pi / duration * math.sin(arg)
+_ramp = jit()(smooth_ramp)
 
 
 @jit()
