@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 
 from flexlab.linear import LinearModel
+from flexlab.rigs.simulated import SimulatedRig
 
 
-class LinearModelRig:
+class LinearModelRig(SimulatedRig):
     """Simulated plant from a continuous-time linear model.
 
     Parameters
@@ -32,7 +33,6 @@ class LinearModelRig:
         Initial state.
     """
 
-    #: Which compiled loop steps this rig (:mod:`flexlab.rigs.compiled`).
     TWIN_KIND = "model"
 
     def __init__(self, model: LinearModel, *, lab: str, sample_time_s: float = 1e-3,
@@ -50,13 +50,6 @@ class LinearModelRig:
         self.voltage_V = 0.0
         #: Let :func:`flexlab.rigs.loop.run_experiment` run experiments compiled.
         self.compiled = bool(compiled)
-
-    def __enter__(self) -> LinearModelRig:
-        self.voltage_V = 0.0
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        self.voltage_V = 0.0
 
     def prepare(self, experiment: str, **options: Any) -> None:
         """Reset the state (``closed_loop`` and ``open_loop`` only)."""
@@ -80,13 +73,6 @@ class LinearModelRig:
     def wait(self) -> None:
         """Advance the model one sample."""
         self._x = self._Ad @ self._x + self._Bd * self.voltage_V
-
-    def run_compiled(self, form, n_samples: int, limits):
-        """Run the prepared experiment compiled with ``form`` in the loop (see
-        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
-        from flexlab.rigs.compiled import run_on_twin
-
-        return run_on_twin(self, form, n_samples, limits)
 
     def provenance(self) -> dict[str, Any]:
         """The rig is the design model."""

@@ -44,6 +44,8 @@ from flexlab.params.rotflex import (
     rotary_flexible_joint_nominal,
 )
 from flexlab.plants.srv02 import back_emf_damping, torque_gain
+from flexlab.rigs.simulated import TwinRig, check_experiment
+from flexlab.sim.twin_formulas import spring_pair_torque
 
 __all__ = ["JointTwinParameters", "VirtualFlexibleJointRig"]
 
@@ -164,17 +166,7 @@ class JointTwinParameters:
     # --- the springs ------------------------------------------------------------------
     def spring_torque(self, alpha: float) -> float:
         """Torque of the two springs on the arm at deflection ``alpha`` (N*m, restoring)."""
-        r, d, l0 = self.r, self.d, self.l0
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        tau = 0.0
-        for k, side in ((self.k1, 1.0), (self.k2, -1.0)):
-            dx, dy = r * ca - r, r * sa - side * d
-            length = math.hypot(dx, dy)
-            stretch = length - l0
-            if stretch > 0.0:
-                # dV/dalpha = k stretch dl/dalpha, dl/dalpha = (dx, dy) . r(-sin, cos) / l
-                tau -= k * stretch * (dx * (-r * sa) + dy * (r * ca)) / length
-        return tau
+        return spring_pair_torque(self.k1, self.k2, self.r, self.d, self.l0, alpha)
 
     def stiffness_at(self, alpha: float, h: float = 1e-6) -> float:
         """Local stiffness ``-d tau / d alpha`` (N*m/rad) at ``alpha``."""
@@ -210,37 +202,21 @@ class JointTwinParameters:
         return out
 
 
-class VirtualFlexibleJointRig:
+class VirtualFlexibleJointRig(TwinRig):
     """Simulated Rotary Flexible Joint unit implementing :class:`flexlab.rigs.base.Rig`.
 
-    Parameters
-    ----------
-    seed : int
-        Draws the unit's true parameters (:meth:`JointTwinParameters.draw`).
-    sample_time_s : float
-        Clock period (s), 1e-4 to 0.01.
-    true_parameters : JointTwinParameters, optional
-        Use these instead of drawing them.
-
-    Examples
-    --------
-    >>> with VirtualFlexibleJointRig(seed=1) as rig:
-    ...     rig.prepare("open_loop")
-    ...     for _ in range(100):
-    ...         y = rig.read()
-    ...         rig.write(2.0)
-    ...         rig.wait()
-    >>> rig.voltage_V, rig.read()["theta"] > 0
-    (0.0, True)
+    Takes the keywords of every :class:`~flexlab.rigs.simulated.TwinRig` (used as
+    shown there); ``seed`` draws the parameters with :meth:`JointTwinParameters.draw`
+    and ``sample_time_s`` lies in [1e-4, 0.01] s.
     """
 
     lab = ROTARY_FLEXIBLE_JOINT
     sensor_names = ("theta", "alpha")
-    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
     TWIN_KIND = "joint"
     max_voltage_V = float(SRV02_IO["max_voltage_V"])
     #: Experiments the twin accepts (none takes options): the arm is free and at rest.
-    EXPERIMENTS = ("closed_loop", "open_loop", "sine_sweep")
+    EXPERIMENTS: dict[str, tuple[str, ...]] = {"closed_loop": (), "open_loop": (),
+                                               "sine_sweep": ()}
 
     def __init__(self, *, seed: int = 0, sample_time_s: float = 1e-3,
                  true_parameters: JointTwinParameters | None = None,
@@ -273,14 +249,6 @@ class VirtualFlexibleJointRig:
         self.commanded_voltage_V = 0.0
 
     # --- Rig protocol -------------------------------------------------------------
-    def __enter__(self) -> VirtualFlexibleJointRig:
-        self.write(0.0)
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        self.voltage_V = 0.0
-        self.commanded_voltage_V = 0.0
-
     def prepare(self, experiment: str, **options: Any) -> None:
         """Set up an experiment: servo and arm at rest, encoders zeroed, time at 0.
 
@@ -292,12 +260,7 @@ class VirtualFlexibleJointRig:
         ValueError
             For an unknown experiment or any option (none is accepted).
         """
-        if experiment not in self.EXPERIMENTS:
-            raise ValueError(f"unknown experiment {experiment!r}; valid experiments: "
-                             f"{', '.join(self.EXPERIMENTS)}")
-        if options:
-            raise ValueError(f"unknown option(s) {', '.join(sorted(options))} for "
-                             f"{experiment!r}; valid options: none")
+        check_experiment(experiment, options, self.EXPERIMENTS)
         self._reset()
         self.experiment = experiment
 
@@ -309,13 +272,6 @@ class VirtualFlexibleJointRig:
         q = self._step
         p_th, p_al = self.true_parameters.encoder_phase
         return {"theta": math.floor(th / q + p_th) * q, "alpha": math.floor(al / q + p_al) * q}
-
-    def write(self, voltage_V: float) -> None:
-        """Command the motor voltage, clipped to +/-10 V by the amplifier."""
-        v = float(voltage_V)
-        self.commanded_voltage_V = v
-        vmax = self.max_voltage_V
-        self.voltage_V = vmax if v > vmax else (-vmax if v < -vmax else v)
 
     def _derivative(self, th_d: float, al: float, al_d: float, tau_v: float):
         tp = self.true_parameters
@@ -351,13 +307,6 @@ class VirtualFlexibleJointRig:
         self._x = [th, al, thd, ald]
         self._k += 1
 
-    def run_compiled(self, form, n_samples: int, limits):
-        """Run the prepared experiment compiled with ``form`` in the loop (see
-        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
-        from flexlab.rigs.compiled import run_on_twin
-
-        return run_on_twin(self, form, n_samples, limits)
-
     def provenance(self) -> dict[str, Any]:
         """Kind, seed, model settings and the true parameters of this unit."""
         return {
@@ -372,11 +321,6 @@ class VirtualFlexibleJointRig:
         }
 
     # --- analysis extras (not visible to a controller) --------------------------------
-    @property
-    def time_s(self) -> float:
-        """Simulated time since :meth:`prepare` (s)."""
-        return self._k * self.sample_time_s
-
     def true_state(self) -> dict[str, float]:
         """The simulated state: ``theta, alpha`` (from rest), their rates, time."""
         th, al, thd, ald = self._x

@@ -42,6 +42,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from flexlab.params.ip02 import IP02_IO, LINEAR_FLEXIBLE_JOINT, linear_flexible_joint_nominal
+from flexlab.rigs.simulated import TwinRig
 
 __all__ = ["LinearTwinParameters", "VirtualLinearFlexibleJointRig", "X_C_LIMIT_M"]
 
@@ -138,33 +139,16 @@ def _discrete(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.nd
     return E[:n, :n], E[:n, n:]
 
 
-class VirtualLinearFlexibleJointRig:
+class VirtualLinearFlexibleJointRig(TwinRig):
     """Simulated IP02 + LFJC-E unit implementing :class:`flexlab.rigs.base.Rig`.
 
-    Parameters
-    ----------
-    seed : int
-        Draws the true parameters (:meth:`LinearTwinParameters.draw`).
-    sample_time_s : float
-        Clock period (s), 1e-4 to 0.01.
-    true_parameters : LinearTwinParameters, optional
-        Use these instead of drawing them.
-
-    Examples
-    --------
-    >>> with VirtualLinearFlexibleJointRig(seed=1) as rig:
-    ...     rig.prepare("open_loop")
-    ...     for _ in range(200):
-    ...         y = rig.read()
-    ...         rig.write(3.0)
-    ...         rig.wait()
-    >>> rig.read()["x_c"] > 0
-    True
+    Takes the keywords of every :class:`~flexlab.rigs.simulated.TwinRig` (used as
+    shown there); ``seed`` draws the parameters with :meth:`LinearTwinParameters.draw`
+    and ``sample_time_s`` lies in [1e-4, 0.01] s.
     """
 
     lab = LINEAR_FLEXIBLE_JOINT
     sensor_names = ("x_c", "x_2")
-    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
     TWIN_KIND = "linear"
     max_voltage_V = float(IP02_IO["max_voltage_V"])
     EXPERIMENTS: dict[str, tuple[str, ...]] = {
@@ -210,13 +194,6 @@ class VirtualLinearFlexibleJointRig:
         self._A2d, self._B2d = _discrete(A2, np.array([[0.0], [1 / M2]]), h)
         # below these speeds a cart may stick: twice what friction changes in one substep
         self._vtol = (2.0 * max(tp.Fc1, 1e-9) * h / Mc, 2.0 * max(tp.Fc2, 1e-9) * h / M2)
-
-    def __enter__(self) -> VirtualLinearFlexibleJointRig:
-        self.voltage_V = 0.0
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        self.voltage_V = 0.0
 
     def prepare(self, experiment: str, **options: Any) -> None:
         """Put both carts at rest mid-stroke (or set up the free response).
@@ -267,12 +244,6 @@ class VirtualLinearFlexibleJointRig:
             return {"x_c": math.nan, "x_2": math.nan}
         return {"x_c": (math.floor(xc / K_EC + tp.phase_c) - math.floor(tp.phase_c)) * K_EC,
                 "x_2": (math.floor(x2 / K_EC + tp.phase_2) - math.floor(tp.phase_2)) * K_EC}
-
-    def write(self, voltage_V: float) -> None:
-        """Command the motor voltage, clipped to +-10 V, held until the next sample."""
-        v = float(voltage_V)
-        vmax = self.max_voltage_V
-        self.voltage_V = vmax if v > vmax else (-vmax if v < -vmax else v)
 
     def wait(self) -> None:
         """Advance the simulation by one sample period."""
@@ -330,18 +301,6 @@ class VirtualLinearFlexibleJointRig:
                 return -applied, True
             return -math.copysign(coulomb, applied), False
         return -math.copysign(coulomb, speed), False
-
-    def run_compiled(self, form, n_samples: int, limits):
-        """Run the prepared experiment compiled with ``form`` in the loop (see
-        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
-        from flexlab.rigs.compiled import run_on_twin
-
-        return run_on_twin(self, form, n_samples, limits)
-
-    @property
-    def time_s(self) -> float:
-        """Simulated time since :meth:`prepare` (s)."""
-        return self._k * self.sample_time_s
 
     def true_state(self) -> dict[str, float]:
         """The simulated (unquantized) state and which carts have hit an end stop."""

@@ -67,6 +67,8 @@ from flexlab.params.catalog import ROTARY_FLEXIBLE_LINK, SRV02_IO
 from flexlab.plants import beam
 from flexlab.plants.srv02 import back_emf_damping, torque_gain
 from flexlab.rigs.link_parameters import TwinParameters, is_int
+from flexlab.rigs.simulated import TwinRig, check_experiment
+from flexlab.sim.twin_formulas import smooth_ramp
 
 __all__ = ["TwinParameters", "VirtualFlexibleLinkRig"]
 
@@ -87,49 +89,25 @@ def _first_order(M: np.ndarray, D: np.ndarray, K: np.ndarray) -> tuple[np.ndarra
     return A, np.concatenate([np.zeros(n), Minv[:, 0]])
 
 
-def _ramp(t: float, duration: float) -> tuple[float, float]:
-    """Smooth 0 -> 1 ramp ``(1 - cos(pi t / T)) / 2`` and its time derivative."""
-    if duration <= 0.0 or t >= duration:
-        return 1.0, 0.0
-    if t <= 0.0:
-        return 0.0, 0.0
-    arg = math.pi * t / duration
-    return 0.5 * (1.0 - math.cos(arg)), 0.5 * math.pi / duration * math.sin(arg)
-
-
-class VirtualFlexibleLinkRig:
+class VirtualFlexibleLinkRig(TwinRig):
     """Simulated Rotary Flexible Link unit implementing :class:`flexlab.rigs.base.Rig`.
+
+    Takes the keywords of every :class:`~flexlab.rigs.simulated.TwinRig` (used as
+    shown there) and two of its own; ``seed`` draws the parameters with
+    :meth:`TwinParameters.draw` and seeds the sensor noise, ``sample_time_s`` lies in
+    [1e-5, 0.1] s, and ``true_parameters`` needs at least ``n_modes`` damping ratios.
 
     Parameters
     ----------
-    seed : int
-        Draws the unit's true parameters (:meth:`TwinParameters.draw`) and seeds the
-        sensor noise; the same seed and the same calls give identical readings.
-    sample_time_s : float
-        Clock period (s), 1e-5 to 0.1.
     n_modes : int
         Number of assumed link modes (>= 2).
-    true_parameters : TwinParameters, optional
-        Use these instead of drawing them (needs at least ``n_modes`` damping ratios).
     noise : bool
         ``False`` removes the gauge's white noise (quantization, gain error and offset
         stay: they are properties of the unit, not noise).
-
-    Examples
-    --------
-    >>> with VirtualFlexibleLinkRig(seed=1) as rig:
-    ...     rig.prepare("open_loop")
-    ...     for _ in range(100):
-    ...         y = rig.read()
-    ...         rig.write(2.0)
-    ...         rig.wait()
-    >>> rig.voltage_V, rig.read()["theta"] > 0
-    (0.0, True)
     """
 
     lab = ROTARY_FLEXIBLE_LINK
     sensor_names = ("theta", "alpha")
-    #: Which compiled twin steps this rig (:mod:`flexlab.rigs.compiled`).
     TWIN_KIND = "link"
     max_voltage_V = float(SRV02_IO["max_voltage_V"])
     #: Experiments and the options each accepts.
@@ -262,15 +240,6 @@ class VirtualFlexibleLinkRig:
         self._broken = False
 
     # --- Rig protocol -------------------------------------------------------------
-    def __enter__(self) -> VirtualFlexibleLinkRig:
-        self.write(0.0)
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        # Always leave the motor unpowered, whatever ended the block.
-        self.voltage_V = 0.0
-        self.commanded_voltage_V = 0.0
-
     def prepare(self, experiment: str, **options: Any) -> None:
         """Set the unit up for an experiment; time restarts at 0 with the link at rest.
 
@@ -300,15 +269,7 @@ class VirtualFlexibleLinkRig:
         ValueError
             For an unknown experiment, an unknown option or a bad option value.
         """
-        if experiment not in self.EXPERIMENTS:
-            raise ValueError(f"unknown experiment {experiment!r}; valid experiments: "
-                             f"{', '.join(self.EXPERIMENTS)}")
-        valid = self.EXPERIMENTS[experiment]
-        unknown = sorted(set(options) - set(valid))
-        if unknown:
-            listed = ", ".join(valid) if valid else "none"
-            raise ValueError(f"unknown option(s) {', '.join(unknown)} for {experiment!r}; "
-                             f"valid options: {listed}")
+        check_experiment(experiment, options, self.EXPERIMENTS)
         self._reset()
         self.experiment = "closed_loop"  # what the reset state is, should the next step fail
         if experiment == "free_oscillation":
@@ -350,7 +311,7 @@ class VirtualFlexibleLinkRig:
 
     def _hold(self, k: int) -> None:
         """Impose the hand-held shape at sample ``k`` (before the release)."""
-        s, sdot = _ramp(k * self.sample_time_s, self._ramp_time)
+        s, sdot = smooth_ramp(k * self.sample_time_s, self._ramp_time)
         n, nq = self.n_modes, self._nq
         self._x[:] = 0.0
         self._x[1:nq] = s * self._eta_release
@@ -364,16 +325,6 @@ class VirtualFlexibleLinkRig:
         if self._reading is None:
             self._reading = self._measure()
         return dict(self._reading)
-
-    def write(self, voltage_V: float) -> None:
-        """Command the motor voltage, clipped to +/-10 V and held until the next sample.
-
-        A non-finite command propagates into the state, so the next reading is NaN.
-        """
-        v = float(voltage_V)
-        self.commanded_voltage_V = v
-        vmax = self.max_voltage_V
-        self.voltage_V = vmax if v > vmax else (-vmax if v < -vmax else v)
 
     def wait(self) -> None:
         """Advance the simulation by exactly one sample period."""
@@ -464,13 +415,6 @@ class VirtualFlexibleLinkRig:
             del self._noise_ahead[:taken]
         return out
 
-    def run_compiled(self, form, n_samples: int, limits):
-        """Run the prepared experiment compiled with ``form`` in the loop (see
-        :func:`flexlab.rigs.compiled.run_on_twin`); ``None`` if it cannot run compiled."""
-        from flexlab.rigs.compiled import run_on_twin
-
-        return run_on_twin(self, form, n_samples, limits)
-
     def _measure(self) -> dict[str, float]:
         tp = self.true_parameters
         noise = self._next_noise()  # one draw per sample, however often read() is called
@@ -491,11 +435,6 @@ class VirtualFlexibleLinkRig:
         return {"theta": counts * q, "alpha": volts_q * _GAUGE_RAD_PER_V}
 
     # --- analysis extras (not visible to a controller) --------------------------------
-    @property
-    def time_s(self) -> float:
-        """Simulated time since :meth:`prepare` (s)."""
-        return self._k * self.sample_time_s
-
     def _shape(self, eta: np.ndarray) -> Callable[[float | np.ndarray], np.ndarray]:
         L = self.true_parameters.Ll
         roots = self._integrals.beta_l
