@@ -9,10 +9,13 @@ the parameter values.  The symbolic work runs once per plant (cached).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from flexlab.linear import LinearModel
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,102 @@ class SecondOrderForm:
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv_K, -Minv_D]])
         B = np.vstack([np.zeros((n, self.F.shape[1])), Minv_F])
         return A, B
+
+
+@dataclass(frozen=True)
+class LumpedPlant:
+    """A lumped design model: the closed form of its Lagrangian and its signals' names.
+
+    Each plant module declares one and offers its :meth:`equations` and
+    :meth:`linear_model` under those names.
+
+    Attributes
+    ----------
+    name : str
+        Name of the plant, given to every :class:`~flexlab.linear.LinearModel` it makes.
+    states, outputs : tuple of str
+        The state ``[q, q']`` and the measured outputs.
+    inputs : mapping
+        Name of the input for each input kind, the motor voltage first
+        (``{"voltage": "Vm", "torque": "tau"}``).
+    C, D : tuple of tuple of float
+        The output matrices.
+    second_order_form : callable
+        ``second_order_form(params, input=kind)``: the closed form
+        :class:`SecondOrderForm` of the Lagrangian.
+    linearizer : callable
+        ``linearizer(kind)``: the sympy derivation (cached), whose ``equations`` are
+        the Euler-Lagrange residuals.
+    """
+
+    name: str
+    states: tuple[str, ...]
+    outputs: tuple[str, ...]
+    inputs: Mapping[str, str]
+    C: tuple[tuple[float, ...], ...]
+    D: tuple[tuple[float, ...], ...]
+    second_order_form: Callable[..., SecondOrderForm]
+    linearizer: Callable[[str], Any]
+
+    def equations(self, input_kind: str = "voltage"):
+        """The Euler-Lagrange residuals (sympy), for display and checking."""
+        return self.linearizer(input_kind).equations
+
+    def linear_model(self, params: Mapping[str, float], *, input: str = "voltage"
+                     ) -> LinearModel:
+        """Linear state-space model of the plant.
+
+        Parameters
+        ----------
+        params : mapping
+            Parameter values by name (a :class:`~flexlab.params.ParameterSet`).
+        input : str
+            An input kind of :attr:`inputs`: ``"voltage"``, the motor voltage ``Vm``
+            in volts with the motor's equation folded in, or the drive itself
+            (``"torque"``: the load-gear torque ``tau`` in N*m; ``"force"``: the cart's
+            force ``F_c`` in N).
+
+        Returns
+        -------
+        LinearModel
+            States :attr:`states`, outputs :attr:`outputs`.
+        """
+        if input not in self.inputs:
+            kinds = " or ".join(repr(kind) for kind in self.inputs)
+            raise ValueError(f"input must be {kinds}; got {input!r}")
+        A, B = self.second_order_form(params, input=input).state_space()
+        return LinearModel(A, B, self.C, self.D, self.states, (self.inputs[input],),
+                           self.outputs, name=self.name)
+
+
+def motor_drive(input_kind: str, drive_kind: str, drive_name: str, motor_names: str,
+                drive: Callable[..., Any]) -> tuple[Any, Any, tuple]:
+    """The input symbol, the drive it gives and the motor's parameter symbols (sympy).
+
+    Parameters
+    ----------
+    input_kind : str
+        ``drive_kind`` for the drive itself as the input, else the motor voltage ``Vm``.
+    drive_kind, drive_name : str
+        Kind and symbol name of the direct drive (``"torque"``, ``"tau"``).
+    motor_names : str
+        The motor's parameter names, space-separated (positive symbols).
+    drive : callable
+        ``drive(Vm, *motor_symbols)``: the drive of the voltage ``Vm``.
+
+    Returns
+    -------
+    tuple
+        ``(u, drive, motor_symbols)``; for the direct drive ``(u, u, ())``.
+    """
+    import sympy as sp
+
+    if input_kind == drive_kind:
+        u = sp.symbols(drive_name)
+        return u, u, ()
+    u = sp.symbols("Vm")
+    motor = tuple(sp.symbols(motor_names, positive=True))
+    return u, drive(u, *motor), motor
 
 
 def euler_lagrange(T, V, Q: Sequence, q: Sequence, qd: Sequence, qdd: Sequence):

@@ -13,7 +13,15 @@ spring ``Ks``:
   ``F_c = eta_g Kg eta_m Kt Vm / (Rm r_mp) - eta_g Kg^2 eta_m Kt Km x_c' / (Rm r_mp^2)``.
 
 The state is ``x = [x_c, x_2, x_c_dot, x_2_dot]`` (lab 004 eq. 2); the outputs are the
-two encoder positions.
+two encoder positions.  :func:`linear_model` takes the parameter values by name (a
+:class:`~flexlab.params.ParameterSet`) and the ``input``: ``"voltage"``, the motor
+voltage ``Vm`` (eq. 4 folded in), or ``"force"``, the cart's force ``F_c`` (N).
+
+Examples
+--------
+>>> from flexlab.params.ip02 import linear_flexible_joint_nominal
+>>> linear_model(linear_flexible_joint_nominal()).stability()
+'marginally stable'
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from functools import lru_cache
 import numpy as np
 
 from flexlab.linear import LinearModel
-from flexlab.plants.lagrange import SecondOrderForm, linearize_lagrangian
+from flexlab.plants.lagrange import LumpedPlant, SecondOrderForm, linearize_lagrangian, motor_drive
 
 STATES = ("x_c", "x_2", "x_c_dot", "x_2_dot")
 OUTPUTS = ("x_c", "x_2")
@@ -67,17 +75,14 @@ def _symbolic(input_kind: str):
     Mc, Mc2, Ks, Beq, Beq2 = sp.symbols("Mc Mc2 Ks Beq Beq2", positive=True)
     T = sp.Rational(1, 2) * Mc * xcd**2 + sp.Rational(1, 2) * Mc2 * x2d**2
     V = sp.Rational(1, 2) * Ks * (x2 - xc) ** 2
-    if input_kind == "force":
-        u = sp.symbols("F_c")
-        force = u
-        params = (Mc, Mc2, Ks, Beq, Beq2)
-    else:
-        u = sp.symbols("Vm")
-        Rm, Kt, Km, Kg, r_mp, eta_g, eta_m = sp.symbols("Rm Kt Km Kg r_mp eta_g eta_m",
-                                                        positive=True)
-        force = (eta_g * Kg * eta_m * Kt * u / (Rm * r_mp)
-                 - eta_g * Kg**2 * eta_m * Kt * Km * xcd / (Rm * r_mp**2))
-        params = (Mc, Mc2, Ks, Beq, Beq2, Rm, Kt, Km, Kg, r_mp, eta_g, eta_m)
+
+    def motor_force(Vm, Rm, Kt, Km, Kg, r_mp, eta_g, eta_m):
+        return (eta_g * Kg * eta_m * Kt * Vm / (Rm * r_mp)
+                - eta_g * Kg**2 * eta_m * Kt * Km * xcd / (Rm * r_mp**2))
+
+    u, force, motor = motor_drive(input_kind, "force", "F_c", "Rm Kt Km Kg r_mp eta_g eta_m",
+                                  motor_force)
+    params = (Mc, Mc2, Ks, Beq, Beq2, *motor)
     Q = (force - Beq * xcd, -Beq2 * x2d)
     return T, V, Q, (xc, x2), (xcd, x2d), (xcdd, x2dd), (u,), params
 
@@ -114,37 +119,12 @@ def second_order_form(params: Mapping[str, float], *, input: str = "voltage") ->
                            F=np.array([[float(gain)], [0.0]]))
 
 
-def equations(input_kind: str = "voltage"):
-    """The Euler-Lagrange residuals (sympy), for display and checking."""
-    return _linearizer(input_kind).equations
-
-
-def linear_model(params: Mapping[str, float], *, input: str = "voltage") -> LinearModel:
-    """Linear state-space model of the two carts.
-
-    Parameters
-    ----------
-    params : mapping
-        Parameter values by name (a :class:`~flexlab.params.ParameterSet`).
-    input : {"voltage", "force"}
-        ``"voltage"``: motor voltage ``Vm`` (eq. 4 folded in); ``"force"``: ``F_c`` (N).
-
-    Returns
-    -------
-    LinearModel
-        States ``x_c, x_2, x_c_dot, x_2_dot``; outputs ``x_c, x_2``.
-
-    Examples
-    --------
-    >>> from flexlab.params.ip02 import linear_flexible_joint_nominal
-    >>> linear_model(linear_flexible_joint_nominal()).stability()
-    'marginally stable'
-    """
-    if input not in ("voltage", "force"):
-        raise ValueError(f"input must be 'voltage' or 'force'; got {input!r}")
-    A, B = second_order_form(params, input=input).state_space()
-    return LinearModel(A, B, C_MATRIX, D_MATRIX, STATES, ("Vm" if input == "voltage" else "F_c",),
-                       OUTPUTS, name="linear flexible joint")
+#: The two carts and their spring, driven by the motor voltage or the cart's force.
+PLANT = LumpedPlant(name="linear flexible joint", states=STATES, outputs=OUTPUTS,
+                    inputs={"voltage": "Vm", "force": "F_c"}, C=C_MATRIX, D=D_MATRIX,
+                    second_order_form=second_order_form, linearizer=_linearizer)
+equations = PLANT.equations
+linear_model = PLANT.linear_model
 
 
 def observability_rank(model: LinearModel, C) -> int:

@@ -12,44 +12,22 @@ arm's deflection across the spring joint, both positive counter-clockwise
 
 State ``x = [theta, alpha, theta_dot, alpha_dot]`` (eq. 2.15), outputs the two angles
 (eqs. 2.16-2.18) -- the same conventions as the rotary flexible link.
+:func:`linear_model` takes the parameter values by name (``Jeq Jarm Ks Beq B`` and the
+motor constants) and the ``input``: ``"voltage"``, the motor voltage ``Vm`` (V, eq. 2.8
+folded in), or ``"torque"``, the load-gear torque ``tau`` (N*m).
+
+Examples
+--------
+>>> from flexlab.params.rotflex import rotary_flexible_joint_nominal
+>>> linear_model(rotary_flexible_joint_nominal()).stability()
+'marginally stable'
 """
 
-from __future__ import annotations
+from flexlab.plants.servo_spring import C_MATRIX, D_MATRIX, OUTPUTS, STATES, plant
 
-from collections.abc import Mapping
+__all__ = ["C_MATRIX", "D_MATRIX", "OUTPUTS", "PLANT", "STATES", "equations", "linear_model"]
 
-from flexlab.linear import LinearModel
-from flexlab.plants import servo_spring
-from flexlab.plants.servo_spring import C_MATRIX, D_MATRIX, OUTPUTS, STATES
-
-__all__ = ["C_MATRIX", "D_MATRIX", "OUTPUTS", "STATES", "equations", "linear_model"]
-
-
-def equations(input_kind: str = "voltage"):
-    """The Euler-Lagrange residuals (sympy), for display and checking."""
-    return servo_spring.linearizer(input_kind, "Jarm", "B").equations
-
-
-def linear_model(params: Mapping[str, float], *, input: str = "voltage") -> LinearModel:
-    """Linear state-space model of the rotary flexible joint.
-
-    Parameters
-    ----------
-    params : mapping
-        Parameter values by name (``Jeq Jarm Ks Beq B`` and the motor constants).
-    input : {"voltage", "torque"}
-        Motor voltage ``Vm`` (V, eq. 2.8 folded in) or load-gear torque ``tau`` (N*m).
-
-    Returns
-    -------
-    LinearModel
-        States ``theta, alpha, theta_dot, alpha_dot``; outputs ``theta, alpha``.
-
-    Examples
-    --------
-    >>> from flexlab.params.rotflex import rotary_flexible_joint_nominal
-    >>> linear_model(rotary_flexible_joint_nominal()).stability()
-    'marginally stable'
-    """
-    return servo_spring.linear_model(params, input=input, inertia="Jarm", damping="B",
-                                     name="rotary flexible joint")
+#: The servo and the arm on the joint's springs: inertia ``Jarm``, damping ``B``.
+PLANT = plant("Jarm", "B", "rotary flexible joint")
+equations = PLANT.equations
+linear_model = PLANT.linear_model

@@ -12,47 +12,24 @@ sec. 2.1):
   (eq. 2.9).
 
 The state is ``x = [theta, alpha, theta_dot, alpha_dot]`` (eq. 2.16) and the
-measured outputs are the two angles (eqs. 2.18-2.19).
+measured outputs are the two angles (eqs. 2.18-2.19).  :func:`linear_model` takes the
+parameter values by name (a :class:`~flexlab.params.ParameterSet`) and the ``input``:
+``"voltage"``, the motor voltage ``Vm`` in volts (eq. 2.9 folded in), or ``"torque"``,
+the load-gear torque ``tau`` in N*m.
+
+Examples
+--------
+>>> from flexlab.params import rotary_flexible_link_nominal
+>>> m = linear_model(rotary_flexible_link_nominal().replace(Ks=1.0))
+>>> m.stability()
+'marginally stable'
 """
 
-from __future__ import annotations
+from flexlab.plants.servo_spring import C_MATRIX, D_MATRIX, OUTPUTS, STATES, plant
 
-from collections.abc import Mapping
+__all__ = ["C_MATRIX", "D_MATRIX", "OUTPUTS", "PLANT", "STATES", "equations", "linear_model"]
 
-from flexlab.linear import LinearModel
-from flexlab.plants import servo_spring
-from flexlab.plants.servo_spring import C_MATRIX, D_MATRIX, OUTPUTS, STATES
-
-__all__ = ["C_MATRIX", "D_MATRIX", "OUTPUTS", "STATES", "equations", "linear_model"]
-
-
-def equations(input_kind: str = "voltage"):
-    """The Euler-Lagrange residuals (sympy), for display and checking."""
-    return servo_spring.linearizer(input_kind, "Jl", "Bl").equations
-
-
-def linear_model(params: Mapping[str, float], *, input: str = "voltage") -> LinearModel:
-    """Linear state-space model of the rotary flexible link.
-
-    Parameters
-    ----------
-    params : mapping
-        Parameter values by name (a :class:`~flexlab.params.ParameterSet`).
-    input : {"voltage", "torque"}
-        ``"voltage"``: motor voltage ``Vm`` in volts (eq. 2.9 folded in);
-        ``"torque"``: load-gear torque ``tau`` in N*m.
-
-    Returns
-    -------
-    LinearModel
-        States ``theta, alpha, theta_dot, alpha_dot``; outputs ``theta, alpha``.
-
-    Examples
-    --------
-    >>> from flexlab.params import rotary_flexible_link_nominal
-    >>> m = linear_model(rotary_flexible_link_nominal().replace(Ks=1.0))
-    >>> m.stability()
-    'marginally stable'
-    """
-    return servo_spring.linear_model(params, input=input, inertia="Jl", damping="Bl",
-                                     name="rotary flexible link")
+#: The servo and the link, a rigid rod on a torsional spring: inertia ``Jl``, damping ``Bl``.
+PLANT = plant("Jl", "Bl", "rotary flexible link")
+equations = PLANT.equations
+linear_model = PLANT.linear_model

@@ -11,18 +11,17 @@ relative to the servo, both positive counter-clockwise:
 
 The state is ``x = [theta, alpha, theta_dot, alpha_dot]`` and the outputs are the two
 angles.  Each plant module names its body inertia and damping (``Jl, Bl`` for the link,
-``Jarm, B`` for the joint) and calls :func:`linear_model` here.
+``Jarm, B`` for the joint) and takes its model from :func:`plant` here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 
-from flexlab.linear import LinearModel
-from flexlab.plants.lagrange import SecondOrderForm, linearize_lagrangian
+from flexlab.plants.lagrange import LumpedPlant, SecondOrderForm, linearize_lagrangian, motor_drive
 
 STATES = ("theta", "alpha", "theta_dot", "alpha_dot")
 OUTPUTS = ("theta", "alpha")
@@ -39,15 +38,13 @@ def _symbolic(input_kind: str, inertia: str, damping: str):
     J, B = sp.symbols(f"{inertia} {damping}", positive=True)
     T = sp.Rational(1, 2) * Jeq * thd**2 + sp.Rational(1, 2) * J * (thd + ald) ** 2
     V = sp.Rational(1, 2) * Ks * alpha**2
-    if input_kind == "torque":
-        u = sp.symbols("tau")
-        tau = u
-        params = (Jeq, J, Ks, Beq, B)
-    else:
-        u = sp.symbols("Vm")
-        Rm, kt, km, Kg, eta_g, eta_m = sp.symbols("Rm kt km Kg eta_g eta_m", positive=True)
-        tau = eta_g * Kg * eta_m * kt * (u - Kg * km * thd) / Rm
-        params = (Jeq, J, Ks, Beq, B, Rm, kt, km, Kg, eta_g, eta_m)
+
+    def motor_torque(Vm, Rm, kt, km, Kg, eta_g, eta_m):
+        return eta_g * Kg * eta_m * kt * (Vm - Kg * km * thd) / Rm
+
+    u, tau, motor = motor_drive(input_kind, "torque", "tau", "Rm kt km Kg eta_g eta_m",
+                                motor_torque)
+    params = (Jeq, J, Ks, Beq, B, *motor)
     Q = (tau - Beq * thd, -B * ald)
     return T, V, Q, (theta, alpha), (thd, ald), (thdd, aldd), (u,), params
 
@@ -91,12 +88,18 @@ def second_order_form(params: Mapping[str, float], *, input: str, inertia: str,
                            F=np.array([[float(gain)], [0.0]]))
 
 
-def linear_model(params: Mapping[str, float], *, input: str, inertia: str, damping: str,
-                 name: str) -> LinearModel:
-    """Linear state-space model with voltage (``Vm``, V) or torque (``tau``, N*m) input."""
-    if input not in ("voltage", "torque"):
-        raise ValueError(f"input must be 'voltage' or 'torque'; got {input!r}")
-    A, B = second_order_form(params, input=input, inertia=inertia,
-                             damping=damping).state_space()
-    return LinearModel(A, B, C_MATRIX, D_MATRIX, STATES, ("Vm" if input == "voltage" else "tau",),
-                       OUTPUTS, name=name)
+def plant(inertia: str, damping: str, name: str) -> LumpedPlant:
+    """The lumped model with the body's inertia named ``inertia`` and its damping ``damping``.
+
+    Examples
+    --------
+    >>> from flexlab.params.rotflex import rotary_flexible_joint_nominal
+    >>> joint = plant("Jarm", "B", "rotary flexible joint")
+    >>> joint.linear_model(rotary_flexible_joint_nominal(), input="torque").inputs
+    ('tau',)
+    """
+    return LumpedPlant(name=name, states=STATES, outputs=OUTPUTS,
+                       inputs={"voltage": "Vm", "torque": "tau"}, C=C_MATRIX, D=D_MATRIX,
+                       second_order_form=partial(second_order_form, inertia=inertia,
+                                                 damping=damping),
+                       linearizer=partial(linearizer, inertia=inertia, damping=damping))
