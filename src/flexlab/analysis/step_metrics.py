@@ -187,6 +187,53 @@ class TrackingMetrics:
         return d
 
 
+def complete_steps(time, steps: Sequence[Step]) -> list[tuple[Step, float]]:
+    """The steps of a record that last a whole level, each with the end of its window.
+
+    A step counts when the record does not end inside it; the last one when the record
+    covers as long a time after it as the step before lasted (to within 1.5 samples).
+
+    Parameters
+    ----------
+    time : array_like
+        Sample instants of the record (s).
+    steps : sequence of Step
+        Setpoint steps, in time order.
+
+    Returns
+    -------
+    list of (Step, float)
+        Each complete step and the end of its window (the next step's switching
+        instant, or one sample past the record for the last one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexlab.signals import Step
+    >>> t = np.arange(300) * 0.01
+    >>> steps = [Step(0.0, 0.0, 1.0), Step(1.0, 1.0, -1.0), Step(2.0, -1.0, 1.0)]
+    >>> [(s.time_s, round(float(end), 2)) for s, end in complete_steps(t, steps)]
+    [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)]
+    >>> [s.time_s for s, _ in complete_steps(t[:250], steps)]
+    [0.0, 1.0]
+    """
+    t = np.asarray(time, dtype=float)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    lengths = [b.time_s - a.time_s for a, b in zip(steps[:-1], steps[1:], strict=True)]
+    complete = []
+    for i, st in enumerate(steps):
+        if i + 1 < len(steps):
+            end = steps[i + 1].time_s
+            if end > t[-1] + dt + 1e-9:
+                continue  # the record ends inside this step
+        else:
+            end = t[-1] + dt
+            if not lengths or end - st.time_s < lengths[-1] - 1.5 * dt:
+                continue
+        complete.append((st, end))
+    return complete
+
+
 def tracking_metrics(time, output, *, steps: Sequence[Step], band: float = 0.02,
                      band_rule: str = "step", deflection=None, voltage=None,
                      skip_first: bool = True) -> TrackingMetrics:
@@ -218,22 +265,9 @@ def tracking_metrics(time, output, *, steps: Sequence[Step], band: float = 0.02,
         when the record covers as long a time after it as the step before lasted.
     """
     t = np.asarray(time, dtype=float)
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    lengths = [b.time_s - a.time_s for a, b in zip(steps[:-1], steps[1:], strict=True)]
-    measured = []
-    for i, st in enumerate(steps):
-        if i + 1 < len(steps):
-            end = steps[i + 1].time_s
-            if end > t[-1] + dt + 1e-9:
-                continue  # the record ends inside this step
-        else:
-            # the last step counts when the record covers a whole level after it
-            end = t[-1] + dt
-            if not lengths or end - st.time_s < lengths[-1] - 1.5 * dt:
-                continue
-        measured.append(step_metrics(t, output, step=st, end_s=end, band=band,
-                                     band_rule=band_rule, deflection=deflection,
-                                     voltage=voltage))
+    measured = [step_metrics(t, output, step=st, end_s=end, band=band, band_rule=band_rule,
+                             deflection=deflection, voltage=voltage)
+                for st, end in complete_steps(t, steps)]
     counted = measured[1:] if skip_first and len(measured) > 1 else measured
     if not counted:
         raise ValueError("the run contains no complete step to measure; record longer")

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
+from flexlab.analysis.step_metrics import complete_steps
 from flexlab.errors import DesignError
 from flexlab.linear import LinearModel
 from flexlab.sim import kernels, kernels42
@@ -133,18 +134,8 @@ class MetricWindows:
             raise ValueError(f"band_rule must be one of {', '.join(BAND_RULES)}; got "
                              f"{band_rule!r}")
         t = np.asarray(time_s, dtype=float)
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-        lengths = [b.time_s - a.time_s for a, b in zip(steps[:-1], steps[1:], strict=True)]
         rows = []
-        for i, st in enumerate(steps):
-            if i + 1 < len(steps):
-                end = steps[i + 1].time_s
-                if end > t[-1] + dt + 1e-9:
-                    continue
-            else:
-                end = t[-1] + dt
-                if not lengths or end - st.time_s < lengths[-1] - 1.5 * dt:
-                    continue
+        for st, end in complete_steps(t, steps):
             idx = np.nonzero((t >= st.time_s - 1e-12) & (t < end))[0]
             if idx.size < 2 or st.size == 0:
                 raise ValueError("a step needs a non-zero size and at least two samples")
