@@ -102,6 +102,36 @@ def band_setting(*, band: float, rule: str, workbook_band: float, source: str) -
     return Setting("settling band", text(band, rule), text(workbook_band, "level"), source)
 
 
+#: How each state estimator is described.
+ESTIMATE_DESCRIPTIONS = {"kalman": "steady-state Kalman filter of the identified model",
+                         "high-gain-observer": "high-gain observers",
+                         "filtered-derivative": "filtered derivatives"}
+
+
+def _tracking_settings(config, *, amplitude: float, unit: str, rate_limit: float | None,
+                      workbook_amplitude: float, workbook_slew_per_s: float | None,
+                      amplitude_source: str, slew_source: str, workbook_duration: str,
+                      duration_source: str, workbook_band: float,
+                      band_source: str) -> list[Setting]:
+    """The tracking run's setpoint, length and settling band, beside the workbook's.
+
+    ``config`` gives the run's frequency, slew, run length, band and band rule; the
+    amplitude and rate limit, in the lab's unit, are passed as they are named differently
+    from lab to lab.  See :func:`setpoint_settings` and :func:`band_setting`.
+    """
+    return [
+        *setpoint_settings(amplitude=amplitude, unit=unit, frequency_Hz=config.frequency_Hz,
+                           slew_per_s=config.slew_per_s, rate_limit=rate_limit,
+                           workbook_amplitude=workbook_amplitude,
+                           workbook_slew_per_s=workbook_slew_per_s,
+                           amplitude_source=amplitude_source, slew_source=slew_source),
+        Setting("tracking run length", f"{config.tracking_duration_s:g} s", workbook_duration,
+                duration_source),
+        band_setting(band=config.settling_band, rule=config.band_rule,
+                     workbook_band=workbook_band, source=band_source),
+    ]
+
+
 def link_settings(config) -> tuple[Setting, ...]:
     """The rotary flexible link run's settings beside workbooks 000 and 003's."""
     from flexlab.labs.link_vibration import CHIRP, MODE_SINE_AMPLITUDES_V, MODE_SINE_DURATION_S
@@ -113,20 +143,17 @@ def link_settings(config) -> tuple[Setting, ...]:
         design = "q3 tuned in simulation, then on the rig"
     else:
         design = "every weight tuned on the identified model (flexlab 0.1.0)"
-    estimate = {"kalman": "steady-state Kalman filter of the identified model",
-                "filtered-derivative": "filtered derivatives"}[config.estimator]
+    estimate = ESTIMATE_DESCRIPTIONS[config.estimator]
     return (
-        *setpoint_settings(amplitude=config.amplitude_deg, unit="deg",
-                           frequency_Hz=config.frequency_Hz, slew_per_s=config.slew_per_s,
+        *_tracking_settings(config, amplitude=config.amplitude_deg, unit="deg",
                            rate_limit=config.rate_limit_deg_s, workbook_amplitude=30.0,
                            workbook_slew_per_s=100.0,
                            amplitude_source="workbook 000 sec. 3.4.1",
-                           slew_source="seed 003 part C (rising and falling slew 100, -100)"),
-        Setting("tracking run length", f"{config.tracking_duration_s:g} s", "10 s",
-                "seed 003 part C"),
-        band_setting(band=config.settling_band, rule=config.band_rule, workbook_band=0.02,
-                     source="workbook 000 sec. 3.1 (2 %), as a fraction of the level "
-                            "(workbook 001 sec. 3.1's rule)"),
+                           slew_source="seed 003 part C (rising and falling slew 100, -100)",
+                           workbook_duration="10 s", duration_source="seed 003 part C",
+                           workbook_band=0.02,
+                           band_source="workbook 000 sec. 3.1 (2 %), as a fraction of the "
+                                       "level (workbook 001 sec. 3.1's rule)"),
         Setting("LQR weights", design, "q3 tuned in simulation, then on the rig",
                 "workbook 000 sec. 3.4.1 step 5 and sec. 3.4.2 steps 9-11"),
         Setting("state estimate", estimate, "filtered derivatives",
@@ -154,21 +181,19 @@ def joint_settings(config) -> tuple[Setting, ...]:
              f"{', '.join(f'{p:g}' for p in config.extra_poles)}"
              if config.poles is None else
              ", ".join(str(complex(p)) for p in config.poles))
-    estimate = {"kalman": "steady-state Kalman filter of the identified model",
-                "high-gain-observer": "high-gain observers",
-                "filtered-derivative": "filtered derivatives"}[config.estimator]
+    estimate = ESTIMATE_DESCRIPTIONS[config.estimator]
     return (
-        *setpoint_settings(amplitude=config.amplitude_deg, unit="deg",
-                           frequency_Hz=config.frequency_Hz, slew_per_s=config.slew_per_s,
+        *_tracking_settings(config, amplitude=config.amplitude_deg, unit="deg",
                            rate_limit=config.rate_limit_deg_s, workbook_amplitude=20.0,
                            workbook_slew_per_s=100.0,
                            amplitude_source="workbook 001 sec. 3.4.2",
                            slew_source="workbook 001's rate limiter block; its value from "
-                                       "seed 003 part C (100 /s), the only one the seeds give"),
-        Setting("tracking run length", f"{config.tracking_duration_s:g} s", "10 s",
-                "workbook 001 sec. 3.4.2 (the scopes keep the last 10 s)"),
-        band_setting(band=config.settling_band, rule=config.band_rule, workbook_band=0.04,
-                     source="workbook 001 sec. 3.1 (20 +- 0.8 deg)"),
+                                       "seed 003 part C (100 /s), the only one the seeds give",
+                           workbook_duration="10 s",
+                           duration_source="workbook 001 sec. 3.4.2 (the scopes keep the last "
+                                           "10 s)",
+                           workbook_band=0.04,
+                           band_source="workbook 001 sec. 3.1 (20 +- 0.8 deg)"),
         Setting("closed-loop poles", poles, "zeta 0.6, wn 20 rad/s, -30, -40",
                 "workbook 001 sec. 3.1",
                 why="the workbook's poles ask about 12.5 V of the amplifier and swing the arm "
@@ -189,16 +214,15 @@ def cart_settings(config) -> tuple[Setting, ...]:
     """The linear flexible joint run's settings beside workbook 004's."""
     rate = None if config.rate_limit_mm_s is None else config.rate_limit_mm_s
     return (
-        *setpoint_settings(amplitude=config.amplitude_mm, unit="mm",
-                           frequency_Hz=config.frequency_Hz, slew_per_s=config.slew_per_s,
-                           rate_limit=rate, workbook_amplitude=20.0, workbook_slew_per_s=None,
+        *_tracking_settings(config, amplitude=config.amplitude_mm, unit="mm", rate_limit=rate,
+                           workbook_amplitude=20.0, workbook_slew_per_s=None,
                            amplitude_source="workbook 004 in-lab step 2",
                            slew_source="workbook 004 in-lab step 2 (a square wave, no "
-                                       "limiter)"),
-        Setting("tracking run length", f"{config.tracking_duration_s:g} s", "6.06 s",
-                "not given by workbook 004: two periods of the 0.33 Hz wave"),
-        band_setting(band=config.settling_band, rule=config.band_rule, workbook_band=0.05,
-                     source="workbook 004 specifications (5 %)"),
+                                       "limiter)",
+                           workbook_duration="6.06 s",
+                           duration_source="not given by workbook 004: two periods of the "
+                                           "0.33 Hz wave",
+                           workbook_band=0.05, band_source="workbook 004 specifications (5 %)"),
         Setting("LQI integrator", config.integrator + (" with anti-windup"
                                                        if config.anti_windup else ""),
                 "plain", "workbook 004 (an integrator of x_2's error with gain Ki)"),
