@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from flexlab.design.feedback_design import FeedbackDesign, require_model
 from flexlab.design.lqr import LQRDesign, lqr
 from flexlab.display import short_repr
 from flexlab.errors import DesignError
@@ -25,7 +26,7 @@ from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
 
 
 @dataclass(frozen=True, eq=False)
-class LQIDesign:
+class LQIDesign(FeedbackDesign):
     """The result of an LQI design.
 
     Attributes
@@ -62,23 +63,10 @@ class LQIDesign:
         with ``x_ref = r * sum(e_i)`` over ``reference_states`` (default none: the
         integral alone brings ``y`` to ``r``; the linear flexible joint's controller uses
         ``("x_c", "x_2")``).  States: the plant's and ``integral_<output>``; input
-        ``reference``; outputs: the plant's outputs and the control input.
-
-        Examples
-        --------
-        >>> from flexlab.params.ip02 import linear_flexible_joint_nominal
-        >>> from flexlab.plants.linear_flexible_joint import linear_model
-        >>> d = lqi(linear_model(linear_flexible_joint_nominal()),
-        ...         Q=np.diag([100, 1000, 0, 0, 1000]), R=1.0)
-        >>> cl = d.closed_loop(reference_states=("x_c", "x_2"))
-        >>> i = cl.outputs.index("x_2")
-        >>> round(float(-(cl.C @ np.linalg.solve(cl.A, cl.B))[i, 0]), 9)  # DC gain r -> x_2
-        1.0
+        ``reference``; outputs: the plant's outputs and the control input.  The example
+        of :func:`lqi` checks its DC gain.
         """
-        if self.model is None:
-            raise DesignError("this LQIDesign does not know its model; design it with a "
-                              "LinearModel or a control.StateSpace")
-        plant = self.model
+        plant = require_model(self)
         aug = augment(plant, self.output)
         n = plant.n_states
         g = np.zeros(n + 1)
@@ -98,15 +86,6 @@ class LQIDesign:
         return LinearModel(A, B, C, D, aug.states,
                            ("reference",), (*plant.outputs, *plant.inputs),
                            name=f"{plant.name or 'model'} LQI closed loop")
-
-    def to_control(self, *, reference_states: Sequence[str] | None = None):
-        """:meth:`closed_loop` as a python-control ``StateSpace``."""
-        return self.closed_loop(reference_states=reference_states).to_control()
-
-    @property
-    def gain(self) -> np.ndarray:
-        """``K`` as a 1-D array."""
-        return self.K.ravel()
 
     @property
     def closed_loop_poles(self) -> np.ndarray:
@@ -187,6 +166,10 @@ def lqi(model: LinearModel | Any, *, Q, R, output: str = "x_2") -> LQIDesign:
     ...         Q=np.diag([100, 1000, 0, 0, 1000]), R=1.0)
     >>> bool(d.Ki > 0), d.gain.shape
     (True, (4,))
+    >>> cl = d.closed_loop(reference_states=("x_c", "x_2"))
+    >>> i = cl.outputs.index("x_2")
+    >>> round(float(-(cl.C @ np.linalg.solve(cl.A, cl.B))[i, 0]), 9)  # DC gain r -> x_2
+    1.0
     """
     model = as_linear_model(model)
     aug = augment(model, output)

@@ -15,13 +15,14 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from flexlab.design.feedback_design import FeedbackDesign, require_model
 from flexlab.display import short_repr
 from flexlab.errors import DesignError
 from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
 
 
 @dataclass(frozen=True, eq=False)
-class LQRDesign:
+class LQRDesign(FeedbackDesign):
     """The result of an LQR design.
 
     Attributes
@@ -63,11 +64,7 @@ class LQRDesign:
         See :meth:`flexlab.linear.LinearModel.closed_loop` for ``reference_states``
         (``("theta",)`` gives the rotary labs' loop from the servo setpoint).
         """
-        return _require_model(self).closed_loop(self.K, reference_states=reference_states)
-
-    def to_control(self, *, reference_states: Sequence[str] | None = None):
-        """:meth:`closed_loop` as a python-control ``StateSpace``."""
-        return self.closed_loop(reference_states=reference_states).to_control()
+        return require_model(self).closed_loop(self.K, reference_states=reference_states)
 
     @property
     def cost_matrix(self) -> np.ndarray:
@@ -91,13 +88,6 @@ class LQRDesign:
 
 #: Largest ratio of the largest weight to R's smallest eigenvalue that is solved reliably.
 MAX_WEIGHT_SPREAD = 1e12
-
-
-def _require_model(design) -> LinearModel:
-    if design.model is None:
-        raise DesignError(f"this {type(design).__name__} does not know its model; design it "
-                          "with a LinearModel or a control.StateSpace")
-    return design.model
 
 
 def diagonal_weights(q: Sequence[float], r: float | Sequence[float], n_states: int,

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from flexlab.design.feedback_design import FeedbackDesign
 from flexlab.display import short_repr
 from flexlab.errors import DesignError
 from flexlab.linear import LinearModel, as_linear_model, poles_to_pairs
@@ -37,7 +38,7 @@ MAX_POLE_RAD_S = 1e6
 
 
 @dataclass(frozen=True, eq=False)
-class PolePlacement:
+class PolePlacement(FeedbackDesign):
     """The result of a companion-form pole placement (all arrays read-only copies).
 
     Attributes
@@ -100,15 +101,6 @@ class PolePlacement:
             raise DesignError("this PolePlacement does not know its model; place the poles on "
                               "a LinearModel or a control.StateSpace")
         return self.model.closed_loop(self.K, reference_states=reference_states)
-
-    def to_control(self, *, reference_states: Sequence[str] | None = None):
-        """:meth:`closed_loop` as a python-control ``StateSpace``."""
-        return self.closed_loop(reference_states=reference_states).to_control()
-
-    @property
-    def gain(self) -> np.ndarray:
-        """The gain as a 1-D array."""
-        return self.K.ravel()
 
     @property
     def reference_relative_difference(self) -> float:
