@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +50,17 @@ def lab_and_params(args) -> tuple[Any, Any]:
     return lab, lab.parameters(parse_assignments(args.set))
 
 
+def lab_model(args) -> tuple[Any, Any, Any]:
+    """:func:`lab_and_params` and the lab's linear model on those parameters."""
+    lab, params = lab_and_params(args)
+    return lab, params, lab.linear_model(params)
+
+
+def lab_payload(lab, params, entries: Mapping[str, Any]) -> dict[str, Any]:
+    """A command's JSON payload: the lab, its parameters, then ``entries``."""
+    return {"lab": lab.id, "parameters": params.as_dict(), **entries}
+
+
 def emit(args, payload: dict, text: str) -> None:
     """Print ``payload`` as one JSON object under ``--json``, else ``text``."""
     if getattr(args, "json", False):
@@ -83,6 +94,11 @@ def matrix_lines(m) -> str:
     """A matrix as indented rows for the terminal."""
     rows = np.atleast_2d(np.asarray(m, dtype=float))
     return "\n".join("  [" + "  ".join(f"{v:11.5g}" for v in row) + "]" for row in rows)
+
+
+def named_matrices(matrices: Mapping[str, Any]) -> str:
+    """``NAME =`` and the matrix's rows (:func:`matrix_lines`), one matrix after another."""
+    return "\n".join(f"{name} =\n{matrix_lines(m)}" for name, m in matrices.items())
 
 
 def poles_inline(poles) -> str:

@@ -6,8 +6,9 @@ from flexlab.cli.common import (
     Parser,
     add_common,
     emit,
-    lab_and_params,
-    matrix_lines,
+    lab_model,
+    lab_payload,
+    named_matrices,
     numbers_inline,
     parse_numbers,
     parse_poles,
@@ -20,8 +21,7 @@ def cmd_design_lqr(args) -> int:
     """An LQR gain from diagonal weights or from Bryson's rule."""
     from flexlab.design.lqr import diagonal_weights, lqr
 
-    lab, params = lab_and_params(args)
-    model = lab.linear_model(params)
+    lab, params, model = lab_model(args)
     if getattr(args, "bryson", None) is not None:  # Q, R from the maximum excursions
         if args.q is not None or args.r is not None:
             raise DesignError("give either --bryson NAME=MAX,... or --q and --r, not both")
@@ -41,7 +41,7 @@ def cmd_design_lqr(args) -> int:
         r = parse_numbers(args.r, "--r")
         Q, R = diagonal_weights(q, r if len(r) > 1 else r[0], model.n_states, len(model.inputs))
     design = lqr(model, Q=Q, R=R)
-    payload = {"lab": lab.id, "parameters": params.as_dict(), **design.to_dict()}
+    payload = lab_payload(lab, params, design.to_dict())
     if bryson is not None:
         payload["bryson"] = bryson.to_dict()
     text = (f"LQR for {lab.id}: Q = diag({', '.join(f'{v:g}' for v in q)}), "
@@ -77,16 +77,14 @@ def cmd_design_lqi(args) -> int:
     from flexlab.design.lqi import lqi
     from flexlab.design.lqr import diagonal_weights
 
-    lab, params = lab_and_params(args)
-    model = lab.linear_model(params)
+    lab, params, model = lab_model(args)
     output = args.output or lab.config_type().tracking_setup().position.signal
     q = parse_numbers(args.q, "--q", example="1e4,1e6,0,1e3,1e8")
     r = parse_numbers(args.r, "--r", example="0.5")
     Q, R = diagonal_weights(q, r if len(r) > 1 else r[0], model.n_states + 1,
                             len(model.inputs))
     design = lqi(model, Q=Q, R=R, output=output)
-    payload = {"lab": lab.id, "parameters": params.as_dict(), "output": output,
-               **design.to_dict()}
+    payload = lab_payload(lab, params, {"output": output, **design.to_dict()})
     text = (f"LQI for {lab.id} (integral of the {output} error): Q = diag("
             f"{', '.join(f'{v:g}' for v in q)}), R = {', '.join(f'{v:g}' for v in r)}\n"
             f"K = [{numbers_inline(design.gain)}], Ki = {design.Ki:.5g}  "
@@ -100,8 +98,7 @@ def cmd_design_place(args) -> int:
     """Pole placement through the companion form."""
     from flexlab.design.place import desired_poles, place
 
-    lab, params = lab_and_params(args)
-    model = lab.linear_model(params)
+    lab, params, model = lab_model(args)
     if (args.poles is None) == (args.zeta is None and args.wn is None):
         raise DesignError("give either --poles p1,p2,... or --zeta Z --wn W [--extra-poles ...]")
     if args.poles is not None:
@@ -112,13 +109,12 @@ def cmd_design_place(args) -> int:
         extra = parse_poles(args.extra_poles, "--extra-poles") if args.extra_poles else []
         poles = desired_poles(zeta=args.zeta, wn=args.wn, extra=extra)
     design = place(model, poles=poles)
-    payload = {"lab": lab.id, "parameters": params.as_dict(), **design.to_dict()}
+    payload = lab_payload(lab, params, design.to_dict())
     text = (f"Pole placement for {lab.id} (companion form; W = T Tc^-1, K = Kc W^-1)\n"
             f"desired poles: {poles_inline(design.desired_poles)}\n"
-            f"T =\n{matrix_lines(design.T)}\nTc =\n{matrix_lines(design.Tc)}\n"
-            f"Tc^-1 =\n{matrix_lines(design.Tc_inv)}\n"
-            f"W =\n{matrix_lines(design.W)}\n"
-            f"Kc = [{numbers_inline(design.Kc)}]\n"
+            + named_matrices({"T": design.T, "Tc": design.Tc, "Tc^-1": design.Tc_inv,
+                              "W": design.W})
+            + f"\nKc = [{numbers_inline(design.Kc)}]\n"
             f"K = [{numbers_inline(design.gain)}]  (u = K (x_d - x))\n"
             f"closed-loop poles: {poles_inline(design.closed_loop_poles)}\n"
             f"scipy.signal.place_poles agrees to {design.reference_relative_difference:.1e}")

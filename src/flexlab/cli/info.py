@@ -5,9 +5,10 @@ from __future__ import annotations
 from flexlab.cli.common import (
     add_common,
     emit,
-    lab_and_params,
+    lab_model,
+    lab_payload,
     load_lab,
-    matrix_lines,
+    named_matrices,
     poles_inline,
 )
 
@@ -41,13 +42,12 @@ def _lab_parameters(args) -> int:
 
 def cmd_model(args) -> int:
     """A, B, C, D, poles, stability and controllability of the lab's model."""
-    lab, params = lab_and_params(args)
-    model = lab.linear_model(params)
-    payload = {"lab": lab.id, "parameters": params.as_dict(), **model.to_dict()}
+    lab, params, model = lab_model(args)
+    payload = lab_payload(lab, params, model.to_dict())
     text = (f"Linear model of {lab.id} (states {', '.join(model.states)}; input "
-            f"{model.inputs[0]})\nA =\n{matrix_lines(model.A)}\nB =\n{matrix_lines(model.B)}\n"
-            f"C =\n{matrix_lines(model.C)}\nD =\n{matrix_lines(model.D)}\n"
-            f"open-loop poles: {poles_inline(model.poles())}\n"
+            f"{model.inputs[0]})\n"
+            + named_matrices({"A": model.A, "B": model.B, "C": model.C, "D": model.D})
+            + f"\nopen-loop poles: {poles_inline(model.poles())}\n"
             f"stability: {model.stability()}\n"
             f"controllability: rank {model.controllability_rank()} of {model.n_states} -> "
             f"{'controllable' if model.is_controllable() else 'NOT controllable'}")

@@ -9,6 +9,7 @@ from flexlab.cli.common import (
     add_common,
     emit,
     lab_and_params,
+    lab_payload,
     parse_numbers,
     parse_poles,
     plot_path,
@@ -95,7 +96,7 @@ def cmd_tune(args) -> int:
         raise DesignError("--q sets the other weights of a --sweep; give --sweep WEIGHT with it")
     result = tune(problem, margin=args.margin, criterion=args.criterion)
     rig = None if args.no_rig else confirm_on_rig(problem, result, seed=args.seed)
-    payload = {"lab": lab.id, "parameters": params.as_dict(), **result.to_dict(), "rig": rig}
+    payload = lab_payload(lab, params, {**result.to_dict(), "rig": rig})
     emit(args, payload, tuning_text(lab.id, result, rig, problem.notes))
     return 0 if result.passed and (rig is None or rig["all_specs_pass"]) else 1
 
