@@ -35,6 +35,18 @@ def add_common(sp: argparse.ArgumentParser, *, lab_required: bool = True,
         sp.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def add_command_group(sub, name: str, *, help: str, dest: str = "method",
+                      metavar: str = "METHOD"):
+    """A command ``name`` whose own subcommand (stored in ``dest``) is required.
+
+    Returns the group's subparsers, to add the subcommands to.
+    """
+    sp = sub.add_parser(name, help=help)
+    group = sp.add_subparsers(dest=dest, metavar=metavar, parser_class=Parser)
+    group.required = True
+    return group
+
+
 def load_lab(lab_id: str):
     """The :class:`~flexlab.labs.base.Lab` of ``lab_id`` (a one-line error if unknown)."""
     from flexlab.labs.registry import load_lab as registry_load

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from flexlab.cli.common import (
-    Parser,
+    add_command_group,
     add_common,
     emit,
     lab_model,
@@ -124,9 +124,7 @@ def cmd_design_place(args) -> int:
 
 def add_parsers(sub) -> None:
     """Register ``design lqr`` and ``design place``."""
-    sp = sub.add_parser("design", help="controller design")
-    dsub = sp.add_subparsers(dest="method", metavar="METHOD", parser_class=Parser)
-    dsub.required = True
+    dsub = add_command_group(sub, "design", help="controller design")
     dp = dsub.add_parser("lqr", help="LQR gain from diagonal weights")
     add_common(dp)
     dp.add_argument("--q", help="diagonal of Q, comma-separated (q1,q2,q3,q4)")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flexlab.cli.common import Parser, add_common, emit, lab_and_params
+from flexlab.cli.common import add_command_group, add_common, emit, lab_and_params
 from flexlab.errors import FlexlabError
 
 _NAMES = {"rotary": ("stiffness_Nm_per_rad", "N*m/rad", "damping_Nms_per_rad", "N*m*s/rad"),
@@ -185,9 +185,7 @@ def _file_options(ip) -> None:
 
 def add_parsers(sub) -> None:
     """Register ``identify free-oscillation``, ``identify two-peaks``, ``identify sweep``."""
-    sp = sub.add_parser("identify", help="identification from recorded data")
-    isub = sp.add_subparsers(dest="method", metavar="METHOD", parser_class=Parser)
-    isub.required = True
+    isub = add_command_group(sub, "identify", help="identification from recorded data")
     ip = isub.add_parser("free-oscillation", help="stiffness and damping from a free "
                          "oscillation (CSV or QUARC-style MAT)")
     ip.add_argument("file", nargs="+", help="one or more records (several: each and the "

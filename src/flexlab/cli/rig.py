@@ -16,8 +16,8 @@ import sys
 
 from flexlab.cli.common import (
     EXIT_INTERRUPTED,
-    Parser,
     add_bench_options,
+    add_command_group,
     emit,
     kept_in,
     load_responders,
@@ -89,10 +89,9 @@ def cmd_check(args) -> int:
 
 def add_parsers(sub) -> None:
     """Register ``rig init`` and ``rig check``."""
-    sp = sub.add_parser("rig", help="a real Quanser bench: its wiring file (init) and a guided "
-                        "check of it (check); see docs/hardware.md")
-    rsub = sp.add_subparsers(dest="action", metavar="ACTION", parser_class=Parser)
-    rsub.required = True
+    rsub = add_command_group(sub, "rig", help="a real Quanser bench: its wiring file (init) and "
+                             "a guided check of it (check); see docs/hardware.md",
+                             dest="action", metavar="ACTION")
 
     ip = rsub.add_parser("init", help="write the default wiring file of a lab's bench")
     ip.add_argument("--lab", required=True, help="lab id (see 'flexlab labs')")

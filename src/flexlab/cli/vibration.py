@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from flexlab.cli.common import (
-    Parser,
+    add_command_group,
     add_common,
     emit,
     lab_and_params,
@@ -116,9 +116,7 @@ def add_parsers(sub) -> None:
                     ".svg or .pdf)")
     sp.set_defaults(func=cmd_beam)
 
-    sp = sub.add_parser("analyze", help="analysis of a designed loop")
-    asub = sp.add_subparsers(dest="method", metavar="METHOD", parser_class=Parser)
-    asub.required = True
+    asub = add_command_group(sub, "analyze", help="analysis of a designed loop")
     ap = asub.add_parser("frequency", help="closed-loop bandwidth, gain and phase margins of "
                          "u = K (x_d - x)")
     add_common(ap)
