@@ -26,6 +26,12 @@ class Step:
         return self.final - self.initial
 
 
+def _require_positive(value: float, what: str) -> None:
+    """A :class:`ValueError` naming ``what`` unless ``value > 0`` (NaN is refused too)."""
+    if not value > 0:
+        raise ValueError(f"{what} must be positive; got {value}")
+
+
 def _rate_limit(t: np.ndarray, raw: np.ndarray, rate: float, start: float) -> np.ndarray:
     """Pass ``raw`` (sampled at ``t``) through a rate limiter of slope ``rate`` per second."""
     out = np.empty_like(raw)
@@ -88,10 +94,9 @@ class SquareWave:
     slew_per_s: float | None = None
 
     def __post_init__(self) -> None:
-        if not self.frequency_Hz > 0:
-            raise ValueError(f"square wave frequency must be positive; got {self.frequency_Hz}")
-        if self.rate_limit_per_s is not None and not self.rate_limit_per_s > 0:
-            raise ValueError(f"rate limit must be positive; got {self.rate_limit_per_s}")
+        _require_positive(self.frequency_Hz, "square wave frequency")
+        if self.rate_limit_per_s is not None:
+            _require_positive(self.rate_limit_per_s, "rate limit")
         if self.slew_per_s is not None:
             if not self.slew_per_s > 0:
                 raise ValueError(f"slew must be positive (per second, on the unit wave); got "
@@ -181,8 +186,7 @@ class Pulse:
     width_s: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.width_s > 0:
-            raise ValueError(f"pulse width must be positive; got {self.width_s}")
+        _require_positive(self.width_s, "pulse width")
 
     def __call__(self, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -219,8 +223,7 @@ class Chirp:
     start_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.duration_s > 0:
-            raise ValueError(f"chirp duration must be positive; got {self.duration_s}")
+        _require_positive(self.duration_s, "chirp duration")
         if self.start_Hz < 0 or self.stop_Hz < 0:
             raise ValueError(f"chirp frequencies must be zero or positive; got {self.start_Hz} "
                              f"and {self.stop_Hz}")
