@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,18 @@ def add_common(sp: argparse.ArgumentParser, *, lab_required: bool = True,
         sp.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def add_command_group(sub, name: str, *, help: str, dest: str = "method",
+                      metavar: str = "METHOD"):
+    """A command ``name`` whose own subcommand (stored in ``dest``) is required.
+
+    Returns the group's subparsers, to add the subcommands to.
+    """
+    sp = sub.add_parser(name, help=help)
+    group = sp.add_subparsers(dest=dest, metavar=metavar, parser_class=Parser)
+    group.required = True
+    return group
+
+
 def load_lab(lab_id: str):
     """The :class:`~flexlab.labs.base.Lab` of ``lab_id`` (a one-line error if unknown)."""
     from flexlab.labs.registry import load_lab as registry_load
@@ -48,6 +60,17 @@ def lab_and_params(args) -> tuple[Any, Any]:
 
     lab = load_lab(args.lab)
     return lab, lab.parameters(parse_assignments(args.set))
+
+
+def lab_model(args) -> tuple[Any, Any, Any]:
+    """:func:`lab_and_params` and the lab's linear model on those parameters."""
+    lab, params = lab_and_params(args)
+    return lab, params, lab.linear_model(params)
+
+
+def lab_payload(lab, params, entries: Mapping[str, Any]) -> dict[str, Any]:
+    """A command's JSON payload: the lab, its parameters, then ``entries``."""
+    return {"lab": lab.id, "parameters": params.as_dict(), **entries}
 
 
 def emit(args, payload: dict, text: str) -> None:
@@ -83,6 +106,11 @@ def matrix_lines(m) -> str:
     """A matrix as indented rows for the terminal."""
     rows = np.atleast_2d(np.asarray(m, dtype=float))
     return "\n".join("  [" + "  ".join(f"{v:11.5g}" for v in row) + "]" for row in rows)
+
+
+def named_matrices(matrices: Mapping[str, Any]) -> str:
+    """``NAME =`` and the matrix's rows (:func:`matrix_lines`), one matrix after another."""
+    return "\n".join(f"{name} =\n{matrix_lines(m)}" for name, m in matrices.items())
 
 
 def poles_inline(poles) -> str:
