@@ -63,16 +63,12 @@ def _lqr_simulation(ctx: ReportContext, figure: Callable) -> None:
         dw.variation_figure(ctx, caption="Step 8 as small multiples: the first period of the "
                             "simulated response with each weight raised (solid) and lowered "
                             "(dashed) ten-fold, the base design in grey.")
-        rep.equation(eq.BRYSON[0])
-        dw.bryson_table(ctx, caption="Bryson's maxima (flexlab's choice: lab 004 gives none) "
-                        "and the weights they give")
-        dw.tuning_table(ctx, deflection="|dx|", caption="Step 9: tuning one weight at a time "
-                        "from Bryson's design")
-        dw.designs_table(ctx, deflection="|dx|", caption="The designs on the identified model; "
-                         "the rig runs the last one")
-        dw.designs_figure(ctx, caption="Step 9 d: the designs of the table above, simulated "
-                          "on the identified model; the solid line is the final LQR, the "
-                          "simulation stage of this run.")
+        dw.bryson_to_designs(
+            ctx, deflection="|dx|", bryson_caption="Bryson's maxima (flexlab's choice: lab 004 "
+            "gives none) and the weights they give", tuning_caption="Step 9: tuning one weight "
+            "at a time from Bryson's design", figure_caption="Step 9 d: the designs of the table "
+            "above, simulated on the identified model; the solid line is the final LQR, the "
+            "simulation stage of this run.")
     des = r["design"]
     rep.matrix("K", [des["K"]])
     rep.heading("Analysis", 3)

@@ -12,6 +12,8 @@ these with its own words around them.
 * :func:`bryson_table`, :func:`tuning_table` -- Bryson's maxima, the tuning log;
 * :func:`designs_table` and :func:`designs_figure` -- every design of the study side by
   side, flexlab's own labelled as such;
+* :func:`bryson_to_designs` -- Bryson's rule, the tuning from it and the designs, the
+  way the LQR labs go;
 * :func:`retune_paragraphs` -- workbook 000 sec. 3.4.2 steps 9-12.
 """
 
@@ -24,18 +26,23 @@ from typing import Any
 from flexlab.plotting.design import Signal
 from flexlab.plotting.design import designs_figure as _designs_figure
 from flexlab.plotting.design import variation_figure as _variation_figure
+from flexlab.report import equations as eq
 from flexlab.report.html import pass_fail
 from flexlab.report.sections import ReportContext
 from flexlab.report.text import as_number, matrix_mathml, poles_text, table_value
 
-__all__ = ["SYMBOLS", "bryson_table", "case_key", "designs_figure", "designs_table",
-           "gain_text", "signals", "start_table", "study", "trends_table", "tuning_table",
-           "variation_figure", "variation_table", "weights_text"]
+__all__ = ["DESIGNS_CAPTION", "SYMBOLS", "bryson_table", "bryson_to_designs", "case_key",
+           "designs_figure", "designs_table", "gain_text", "signals", "start_table", "study",
+           "trends_table", "tuning_table", "variation_figure", "variation_table",
+           "weights_text"]
 
 #: How the states, inputs and knobs are written for people.
 SYMBOLS = {"theta": "θ", "alpha": "α", "theta_dot": "θ̇", "alpha_dot": "α̇", "x_c": "x_c",
            "x_2": "x₂", "x_c_dot": "ẋ_c", "x_2_dot": "ẋ₂", "Vm": "V_m", "zeta": "ζ",
            "wn": "ωn", "p3": "p3", "p4": "p4", "r": "R"}
+
+#: The caption of every lab's :func:`designs_table`.
+DESIGNS_CAPTION = "The designs on the identified model; the rig runs the last one"
 
 
 def study(ctx: ReportContext) -> tuple[Mapping[str, Any] | None, Any]:
@@ -289,3 +296,18 @@ def variation_figure(ctx: ReportContext, *, caption: str) -> int | None:
         base.stage.run, [tuple(c) for c in columns.values()], rows,
         title=f"One knob at a time from {base.label}", up_label="knob raised",
         down_label="knob lowered"), caption=caption, alt="one knob at a time")
+
+
+def bryson_to_designs(ctx: ReportContext, *, deflection: str, bryson_caption: str,
+                      tuning_caption: str, figure_caption: str) -> None:
+    """Bryson's rule and the weights it gives, the tuning from them one weight at a time,
+    then every design of the study as a table and as a figure.
+
+    ``deflection`` names the deflection's column (``"|α|"``); the captions are those of
+    :func:`bryson_table`, :func:`tuning_table` and :func:`designs_figure`.
+    """
+    ctx.report.equation(eq.BRYSON[0])
+    bryson_table(ctx, caption=bryson_caption)
+    tuning_table(ctx, deflection=deflection, caption=tuning_caption)
+    designs_table(ctx, deflection=deflection, caption=DESIGNS_CAPTION)
+    designs_figure(ctx, caption=figure_caption)

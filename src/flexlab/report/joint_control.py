@@ -143,8 +143,7 @@ def _design_results(ctx: ReportContext) -> None:
     dw.variation_figure(ctx, caption="The placement study as small multiples: the first "
                         "period of the simulated response with each knob raised (solid) and "
                         "lowered (dashed), the workbook's poles in grey.")
-    dw.designs_table(ctx, deflection="|α|", caption="The designs on the identified model; "
-                     "the rig runs the last one")
+    dw.designs_table(ctx, deflection="|α|", caption=dw.DESIGNS_CAPTION)
 
 
 def _table2(ctx: ReportContext) -> None:

@@ -20,23 +20,10 @@ from flexlab.plotting.traces import draw_trace
 from flexlab.report import equations as eq
 from flexlab.report.cart_control import STAGES, control_sections, knowledge_test
 from flexlab.report.html import Report
-from flexlab.report.sections import (
-    ReportContext,
-    method_notes,
-    parameters_table,
-    rig_note,
-    settings_table,
-)
+from flexlab.report.sections import ReportContext, identification_table, lab_report
 from flexlab.report.text import fixed, matrix_mathml
 from flexlab.report.text import poles_text as _poles
-from flexlab.report.workbook import (
-    answer,
-    conclusions_table,
-    missed_paragraphs,
-    objectives,
-    question,
-    steps,
-)
+from flexlab.report.workbook import answer, conclusions, question, steps
 from flexlab.runs import Run
 
 __all__ = ["STAGES", "build", "cart_figure", "free_response_figure", "notes_text"]
@@ -88,20 +75,19 @@ def cart_figure(runs: list[tuple[str, Run, str]], *, title: str, voltage_limit_V
                           height_ratios=(1.2, 1.0, 0.8, 0.8), legends="first")
 
 
-def _objectives(ctx: ReportContext) -> None:
-    ctx.report.heading("Objectives")
-    objectives(ctx.report, "The goal is to move the spring-driven load cart to a commanded "
-               "position quickly, with little overshoot and no residual vibration, by "
-               "driving the motorized cart only. On the way:", [
-                   "model the two carts and the spring (Lagrange) and find the state-space "
-                   "representation;",
-                   "identify the spring's stiffness and the load cart's damping from a free "
-                   "response;",
-                   "design, simulate and tune an LQR that meets the specifications, and "
-                   "learn how each weight acts;",
-                   "add integral action (LQI) to remove the steady-state error;",
-                   "run both on the rig and compare with the simulation, and see how they "
-                   "reject a push on the load cart."])
+#: The objectives: a sentence and its list.
+OBJECTIVES = ("The goal is to move the spring-driven load cart to a commanded position "
+              "quickly, with little overshoot and no residual vibration, by driving the "
+              "motorized cart only. On the way:", [
+                  "model the two carts and the spring (Lagrange) and find the state-space "
+                  "representation;",
+                  "identify the spring's stiffness and the load cart's damping from a free "
+                  "response;",
+                  "design, simulate and tune an LQR that meets the specifications, and learn "
+                  "how each weight acts;",
+                  "add integral action (LQI) to remove the steady-state error;",
+                  "run both on the rig and compare with the simulation, and see how they "
+                  "reject a push on the load cart."])
 
 
 def _preliminary(ctx: ReportContext) -> None:
@@ -166,7 +152,6 @@ def _preliminary(ctx: ReportContext) -> None:
 def _identification(ctx: ReportContext) -> None:
     rep, r = ctx.report, ctx.results
     ident, nominal = r["identification"], r["parameters"]["nominal"]
-    true = r["rig"].get("true_parameters", {})
     rep.heading("System identification (in-lab sec. 7.2)")
     rep.heading("Procedure", 3)
     steps(rep, ["The motorized cart is clamped (step 1).",
@@ -188,15 +173,9 @@ def _identification(ctx: ReportContext) -> None:
             ["load cart mass Mc2", ident["mass_kg"], "kg"],
             ["Ks = Mc2 ω_n²", ident["stiffness_N_per_m"], "N/m"],
             ["Beq2 = 2 ζ ω_n Mc2", ident["damping_Ns_per_m"], "N s/m"]]
-    truth = []
-    if "Ks" in true:
-        truth = list(range(len(rows), len(rows) + 3))
-        rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N/m"],
-                 ["identification error in Ks",
-                  100 * (ident["stiffness_N_per_m"] / true["Ks"] - 1), "%"],
-                 ["virtual rig's true Beq2", true["Beq2"], "N s/m"]]
-    rep.table(["quantity", "value", "unit"], rows, truth_rows=truth,
-              caption=f"Step 8: Identify(p1, p2, Period) on the record of Figure {n1}")
+    identification_table(ctx, rows, identified_Ks=ident["stiffness_N_per_m"], unit="N/m",
+                         caption=f"Step 8: Identify(p1, p2, Period) on the record of Figure {n1}",
+                         more_truth=[("virtual rig's true Beq2", "Beq2", "N s/m")])
     rep.heading("Analysis", 3)
     ks, b2 = ident["stiffness_N_per_m"], ident["damping_Ns_per_m"]
     rep.paragraph(
@@ -228,12 +207,10 @@ WHY = {
 
 def _conclusions(ctx: ReportContext) -> None:
     rep, r = ctx.report, ctx.results
-    rep.heading("Conclusions")
-    conclusions_table(rep, r, STAGES, caption=f"lab sec. 5, ±{r['config']['amplitude_mm']:g} "
-                      f"mm square wave at {r['config']['frequency_Hz']:g} Hz, "
-                      f"{r['simulation']['settling_band_percent']:g} % band")
-    missed_paragraphs(rep, r, STAGES, WHY,
-                      all_met="Every specification is met in simulation and on the rig.")
+    conclusions(rep, r, STAGES, WHY, caption=f"lab sec. 5, ±{r['config']['amplitude_mm']:g} "
+                f"mm square wave at {r['config']['frequency_Hz']:g} Hz, "
+                f"{r['simulation']['settling_band_percent']:g} % band",
+                all_met="Every specification is met in simulation and on the rig.")
 
 
 def notes_text(results) -> str:
@@ -254,25 +231,24 @@ def notes_text(results) -> str:
         "identified model with the lab's LQR controller, as the simulation stage.")
 
 
-def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
-    """Assemble the report of a linear lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
-                                   hide_truth=hide_truth)
-    rig_note(ctx, "Positions are shown in millimetres; computations use metres.")
-    _objectives(ctx)
-    settings_table(ctx)
-    _preliminary(ctx)
-    _identification(ctx)
+def _control(ctx: ReportContext) -> None:
     control_sections(ctx, cart_figure)
     knowledge_test(ctx)
-    _conclusions(ctx)
-    method_notes(ctx, "Method notes", notes_text(ctx.results))
-    parameters_table(ctx, heading="Design-model parameters", appendix=True, notes=(
-        "Mc and Mc2 are lumped masses (lab hint 2): Mc = M_cart + M_weight + eta_g Kg² Jm / "
-        "r_mp² + M_connector + M_spring/2, Mc2 = M_cart2 + 2 M_weight2 + M_connector + "
-        "M_spring/2. [ASSUMED] values are not public (LFJC-E cart, weights, spring): they are "
-        "plausible nominal values, and the free response finds the unit's Ks and Beq2.",
-        "Sources: [IP02-CFG] IP02 user manual and Quanser configuration values; [LAB004] the "
-        "university Single Linear Flexible Joint lab (hints 2 and 3 of assignment 2); "
-        "[ASSUMED] chosen for this project. See docs/labs/linear-flexible-joint.md."))
-    return ctx.report
+
+
+def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
+    """Assemble the report of a linear lab ``result`` and write its figures to ``figures_dir``."""
+    return lab_report(
+        result, figures_dir, renderer=renderer, hide_truth=hide_truth,
+        units_text="Positions are shown in millimetres; computations use metres.",
+        lab_objectives=OBJECTIVES, sections=(_preliminary, _identification, _control,
+                                             _conclusions), notes=notes_text,
+        parameter_notes=(
+            "Mc and Mc2 are lumped masses (lab hint 2): Mc = M_cart + M_weight + eta_g Kg² Jm "
+            "/ r_mp² + M_connector + M_spring/2, Mc2 = M_cart2 + 2 M_weight2 + M_connector + "
+            "M_spring/2. [ASSUMED] values are not public (LFJC-E cart, weights, spring): they "
+            "are plausible nominal values, and the free response finds the unit's Ks and "
+            "Beq2.",
+            "Sources: [IP02-CFG] IP02 user manual and Quanser configuration values; [LAB004] "
+            "the university Single Linear Flexible Joint lab (hints 2 and 3 of assignment 2); "
+            "[ASSUMED] chosen for this project. See docs/labs/linear-flexible-joint.md."))

@@ -175,16 +175,13 @@ def _simulation_results(ctx: ReportContext) -> None:
                         "ten-fold, the start in grey.")
     rep.paragraph("Bryson's rule (lab 003, Part B) weights each state and the input by the "
                   "inverse square of the largest value it may take:")
-    rep.equation(eq.BRYSON[0])
-    dw.bryson_table(ctx, caption="Bryson's maxima (SI units) and the weights they give")
-    dw.tuning_table(ctx, deflection="|α|", caption="Step 5: tuning one weight at a time from "
-                    "Bryson's design (the worst margin is the smallest share of a limit left "
-                    "over)")
-    dw.designs_table(ctx, deflection="|α|", caption="The designs on the identified model; the "
-                     "rig runs the last one")
-    dw.designs_figure(ctx, caption="Steps 3 and 6: the designs of the table above simulated "
-                      "on the identified model, one line style each; the solid line is the "
-                      "implemented design, the simulation stage of this run.")
+    dw.bryson_to_designs(
+        ctx, deflection="|α|", bryson_caption="Bryson's maxima (SI units) and the weights they "
+        "give", tuning_caption="Step 5: tuning one weight at a time from Bryson's design (the "
+        "worst margin is the smallest share of a limit left over)",
+        figure_caption="Steps 3 and 6: the designs of the table above simulated on the "
+        "identified model, one line style each; the solid line is the implemented design, the "
+        "simulation stage of this run.")
     rep.matrix("K", [d["implemented"]["K"]])
 
 

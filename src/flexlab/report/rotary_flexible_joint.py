@@ -22,30 +22,9 @@ from flexlab.report import design_work as dw
 from flexlab.report import equations as eq
 from flexlab.report.html import Report
 from flexlab.report.joint_control import control_section
-from flexlab.report.rotary_sections import (
-    STAGE_TITLES,
-    model_analysis,
-    model_conclusion,
-    model_prelab,
-    table1,
-    validation_analysis,
-    validation_results,
-)
-from flexlab.report.sections import (
-    ReportContext,
-    method_notes,
-    parameters_table,
-    rig_note,
-    settings_table,
-)
-from flexlab.report.workbook import (
-    answer,
-    conclusions_table,
-    missed_paragraphs,
-    objectives,
-    question,
-    steps,
-)
+from flexlab.report.rotary_sections import STAGE_TITLES, modelling_section
+from flexlab.report.sections import ReportContext, identification_table, lab_report
+from flexlab.report.workbook import conclusions
 from flexlab.units import DEG_PER_RAD
 
 __all__ = ["ARM_LABEL", "build", "spectrum_figure", "sweep_figure"]
@@ -101,50 +80,22 @@ def spectrum_figure(ident, *, true_frequency_Hz: float | None = None) -> Figure:
     return fig
 
 
-def _objectives(ctx: ReportContext) -> None:
-    ctx.report.heading("Objectives")
-    objectives(ctx.report, "The goal is to turn the servo to a commanded angle while keeping "
-               "the arm on its spring joint from swinging. On the way:", [
-                   "model the servo and the arm with the Lagrange method and find the linear "
-                   "state-space model;",
-                   "find the joint's stiffness from the power spectrum of a sine-sweep "
-                   "response, and validate the model against the rig;",
-                   "place the closed-loop poles through the companion form, and see what "
-                   "each pole does (a placement study in simulation);",
-                   "simulate the closed loop, run it on the rig, and assess partial-state "
-                   "feedback."])
+#: The objectives: a sentence and its list.
+OBJECTIVES = ("The goal is to turn the servo to a commanded angle while keeping the arm on its "
+              "spring joint from swinging. On the way:", [
+                  "model the servo and the arm with the Lagrange method and find the linear "
+                  "state-space model;",
+                  "find the joint's stiffness from the power spectrum of a sine-sweep "
+                  "response, and validate the model against the rig;",
+                  "place the closed-loop poles through the companion form, and see what each "
+                  "pole does (a placement study in simulation);",
+                  "simulate the closed loop, run it on the rig, and assess partial-state "
+                  "feedback."])
 
 
-def _modelling(ctx: ReportContext) -> None:
-    rep, r = ctx.report, ctx.results
-    ident, used, val = r["identification"], r["parameters"]["used"], r["validation"]
-    true = r["rig"].get("true_parameters", {})
-    sw = ident["sweep"]
-    rep.heading("Modelling (workbook sec. 2)")
-    rep.heading("Procedure", 3)
-    rep.paragraph("Finding the stiffness (sec. 2.3.1): the goal is the joint's stiffness Ks, "
-                  "from the frequency at which the arm swings most.")
-    steps(rep, [f"The servo tracks a {sw['amplitude_deg']:g} deg sine sweep from "
-                f"{sw['start_Hz']:g} to {sw['stop_Hz']:g} Hz over {sw['duration_s']:g} s (a "
-                "stiff PD loop on θ), and the arm's deflection α is recorded (step 3).",
-                "The power spectrum of α (an FFT over a power-of-two length) peaks at the "
-                "natural frequency (steps 4-5).",
-                "The arm's inertia comes from the parallel-axis theorem, and Ks = Jarm ω_n² "
-                "(steps 6-7)."])
-    rep.paragraph("Model validation (sec. 2.3.2): the goal is to see whether the model "
-                  "represents the rig.")
-    steps(rep, [f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
-                "pulse go into the rig and the model at once (steps 9-13).",
-                "The measured and simulated θ and α are compared (steps 14-15)."])
-    rep.heading("Pre-lab questions (sec. 2.2)", 3)
-    model_prelab(ctx, J="J_{arm}", body="arm")
-    question(rep, "Question 8.", "The moment of inertia of the arm in terms of its lengths and "
-             "masses.")
-    rep.equation(eq.ARM_INERTIA[0])
-    answer(rep, f"The long arm (m1 = {used['m1']:g} kg, L1 = {used['L1']:g} m) turns about its "
-           f"end; the short arm (m2 = {used['m2']:g} kg, L2 = {used['L2']:g} m) about its "
-           f"centre, d12 = {used['d12']:g} m from the pivot: Jarm = {used['Jarm']:.4g} kg m².")
-    rep.heading("Results", 3)
+def _stiffness_results(ctx: ReportContext) -> None:
+    rep, ident = ctx.report, ctx.results["identification"]
+    true = ctx.results["rig"].get("true_parameters", {})
     n1 = ctx.figure("sine_sweep", sweep_figure(ctx.runs["sine_sweep"]),
                     caption="Step 3: the servo tracks the sine sweep; the arm swings most where "
                     "the sweep crosses its natural frequency.", alt="sine sweep")
@@ -160,41 +111,59 @@ def _modelling(ctx: ReportContext) -> None:
             ["natural frequency ω_n", ident["natural_frequency_rad_s"], "rad/s"],
             ["arm inertia Jarm", ident["inertia_kg_m2"], "kg m^2"],
             ["stiffness Ks = Jarm ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"]]
-    truth = []
-    if "Ks" in true:
-        truth = [len(rows), len(rows) + 1]
-        rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
-                 ["identification error in Ks",
-                  100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
-    rep.table(["quantity", "value", "unit"], rows, truth_rows=truth,
-              caption=f"Steps 5-7: identification from the spectrum of Figure {n2}")
+    identification_table(ctx, rows, identified_Ks=ident["stiffness_Nm_per_rad"],
+                         unit="N m/rad",
+                         caption=f"Steps 5-7: identification from the spectrum of Figure {n2}")
     rep.table(["peak", "frequency (Hz)", "frequency (rad/s)", "power (rad²)"],
               [[i + 1, p["frequency_Hz"], p["frequency_rad_s"], p["power"]]
                for i, p in enumerate(ident["peaks"])], caption="Highest peaks of the spectrum")
-    figs = validation_results(ctx, alpha_label=ARM_LABEL)
-    n_t1 = table1(ctx)
-    rep.heading("Analysis", 3)
-    rep.paragraph("The stiffness (steps 4-7). The power of a signal, its discrete estimate "
-                  "over the FFT's bins, and the stiffness from the peak:")
-    for latex in eq.POWER_SPECTRUM:
-        rep.equation(latex)
-    rep.paragraph(f"The highest peak lies at f_n = {ident['natural_frequency_Hz']:.4f} Hz (ω_n "
-                  f"= {ident['natural_frequency_rad_s']:.3f} rad/s), {ident['peak_to_median']:.0f}"
-                  " times the median power of the band; the damping is low, so the damped "
-                  "frequency the sweep finds is taken as ω_n (step 5). Ks = Jarm ω_n² = "
-                  f"{used['Jarm']:.4g} × {ident['natural_frequency_rad_s']:.3f}² = "
-                  f"{ident['stiffness_Nm_per_rad']:.4f} N m/rad. The resolution of "
-                  f"{1000 * ident['resolution_Hz']:.1f} mHz bounds the error of f_n, about "
-                  f"{100 * ident['resolution_Hz'] / ident['natural_frequency_Hz']:.1f} % of it "
-                  f"(twice that in Ks).")
-    model_analysis(ctx, table=n_t1)
-    validation_analysis(ctx, figs, [
-        "the rig's Coulomb friction on the load gear and the arm",
-        "a servo damping that differs from the catalog Beq"
-        + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true else ""),
-        "the springs' geometric nonlinearity", "encoder quantization"])
-    rep.heading("Conclusions", 3)
-    rep.paragraph(model_conclusion(val, body="arm"))
+
+
+def _modelling(ctx: ReportContext) -> None:
+    r = ctx.results
+    ident, used, val = r["identification"], r["parameters"]["used"], r["validation"]
+    true = r["rig"].get("true_parameters", {})
+    sw = ident["sweep"]
+    modelling_section(
+        ctx, body="arm", J="J_{arm}", alpha_label=ARM_LABEL,
+        stiffness_goal="joint's stiffness Ks, from the frequency at which the arm swings most.",
+        stiffness_steps=[
+            f"The servo tracks a {sw['amplitude_deg']:g} deg sine sweep from "
+            f"{sw['start_Hz']:g} to {sw['stop_Hz']:g} Hz over {sw['duration_s']:g} s (a stiff "
+            "PD loop on θ), and the arm's deflection α is recorded (step 3).",
+            "The power spectrum of α (an FFT over a power-of-two length) peaks at the natural "
+            "frequency (steps 4-5).",
+            "The arm's inertia comes from the parallel-axis theorem, and Ks = Jarm ω_n² "
+            "(steps 6-7)."],
+        validation_steps=[
+            f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
+            "pulse go into the rig and the model at once (steps 9-13).",
+            "The measured and simulated θ and α are compared (steps 14-15)."],
+        question_8=(
+            "The moment of inertia of the arm in terms of its lengths and masses.",
+            eq.ARM_INERTIA[0],
+            f"The long arm (m1 = {used['m1']:g} kg, L1 = {used['L1']:g} m) turns about its "
+            f"end; the short arm (m2 = {used['m2']:g} kg, L2 = {used['L2']:g} m) about its "
+            f"centre, d12 = {used['d12']:g} m from the pivot: Jarm = {used['Jarm']:.4g} kg m²."),
+        stiffness_results=_stiffness_results,
+        stiffness_analysis=(
+            "The stiffness (steps 4-7). The power of a signal, its discrete estimate over the "
+            "FFT's bins, and the stiffness from the peak:",
+            eq.POWER_SPECTRUM,
+            f"The highest peak lies at f_n = {ident['natural_frequency_Hz']:.4f} Hz (ω_n = "
+            f"{ident['natural_frequency_rad_s']:.3f} rad/s), {ident['peak_to_median']:.0f} "
+            "times the median power of the band; the damping is low, so the damped frequency "
+            "the sweep finds is taken as ω_n (step 5). Ks = Jarm ω_n² = "
+            f"{used['Jarm']:.4g} × {ident['natural_frequency_rad_s']:.3f}² = "
+            f"{ident['stiffness_Nm_per_rad']:.4f} N m/rad. The resolution of "
+            f"{1000 * ident['resolution_Hz']:.1f} mHz bounds the error of f_n, about "
+            f"{100 * ident['resolution_Hz'] / ident['natural_frequency_Hz']:.1f} % of it "
+            "(twice that in Ks)."),
+        validation_reasons=[
+            "the rig's Coulomb friction on the load gear and the arm",
+            "a servo damping that differs from the catalog Beq"
+            + (f" (true {true['Beq']:.4f} against {used['Beq']:.4f})" if "Beq" in true else ""),
+            "the springs' geometric nonlinearity", "encoder quantization"])
 
 
 #: Why a stage can miss a specification, for the conclusions.
@@ -205,13 +174,11 @@ WHY = {"partial_state": "without the α and α̇ feedback nothing damps the arm'
 
 def _conclusions(ctx: ReportContext) -> None:
     rep, r = ctx.report, ctx.results
-    rep.heading("Conclusions")
-    conclusions_table(rep, r, STAGE_TITLES, caption=f"workbook 001 sec. 3.1, ±"
-                      f"{r['config']['amplitude_deg']:g} deg square wave, "
-                      f"{r['simulation']['settling_band_percent']:g} % settling band")
-    missed_paragraphs(rep, r, STAGE_TITLES, WHY,
-                      all_met="Every specification is met in simulation and on the rig, with full- "
-                      "and partial-state feedback.")
+    conclusions(rep, r, STAGE_TITLES, WHY, caption=f"workbook 001 sec. 3.1, ±"
+                f"{r['config']['amplitude_deg']:g} deg square wave, "
+                f"{r['simulation']['settling_band_percent']:g} % settling band",
+                all_met="Every specification is met in simulation and on the rig, with full- "
+                "and partial-state feedback.")
     d, _ = dw.study(ctx)
     if d is not None:
         rep.paragraph(f"The rig ran {d['implemented']['label']} "
@@ -236,18 +203,12 @@ def notes_text(results) -> str:
 
 def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
     """Assemble the report of a joint lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
-                                   hide_truth=hide_truth)
-    rig_note(ctx, "Angles in degrees; computations in radians. α is the arm's deflection "
-             "across the spring joint.")
-    _objectives(ctx)
-    settings_table(ctx)
-    _modelling(ctx)
-    control_section(ctx)
-    _conclusions(ctx)
-    method_notes(ctx, "Method notes", notes_text(ctx.results))
-    parameters_table(ctx, heading="Design-model parameters", appendix=True, notes=(
-        "Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab question 8). "
-        "Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary Flexible Joint "
-        "workbook, sec. 2.3.1; [RFJ-UM] ROTFLEX user manual.",))
-    return ctx.report
+    return lab_report(
+        result, figures_dir, renderer=renderer, hide_truth=hide_truth,
+        units_text="Angles in degrees; computations in radians. α is the arm's deflection "
+        "across the spring joint.", lab_objectives=OBJECTIVES,
+        sections=(_modelling, control_section, _conclusions), notes=notes_text,
+        parameter_notes=(
+            "Jarm = m1 L1²/3 + m2 L2²/12 + m2 d12² (parallel-axis theorem, pre-lab question "
+            "8). Sources: [SRV02-UM] SRV02 user manual; [WB001] Quanser Rotary Flexible Joint "
+            "workbook, sec. 2.3.1; [RFJ-UM] ROTFLEX user manual.",))

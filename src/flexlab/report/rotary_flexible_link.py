@@ -21,30 +21,9 @@ from flexlab.report.html import Report
 from flexlab.report.link_control import control_section
 from flexlab.report.link_vibration import add_sections
 from flexlab.report.rotary_designs import spec_set_003_section
-from flexlab.report.rotary_sections import (
-    STAGE_TITLES,
-    model_analysis,
-    model_conclusion,
-    model_prelab,
-    table1,
-    validation_analysis,
-    validation_results,
-)
-from flexlab.report.sections import (
-    ReportContext,
-    method_notes,
-    parameters_table,
-    rig_note,
-    settings_table,
-)
-from flexlab.report.workbook import (
-    answer,
-    conclusions_table,
-    missed_paragraphs,
-    objectives,
-    question,
-    steps,
-)
+from flexlab.report.rotary_sections import STAGE_TITLES, modelling_section
+from flexlab.report.sections import ReportContext, identification_table, lab_report
+from flexlab.report.workbook import conclusions
 
 __all__ = ["STAGE_TITLES", "build", "notes_text", "validation_reasons"]
 
@@ -57,26 +36,30 @@ SOURCES = ("Sources: [SRV02-UM] SRV02 rotary servo user manual; [WB000] Quanser 
 ALL_STAGES = {**STAGE_TITLES, "full_state_retuned": "Rig, re-tuned full-state feedback"}
 
 
-def _objectives(ctx: ReportContext) -> None:
-    ctx.report.heading("Objectives")
-    objectives(ctx.report, "The goal is to turn the servo to a commanded angle quickly while "
-               "keeping the flexible link from swinging. On the way:", [
-                   "model the servo and link with the Lagrange method and find the linear "
-                   "state-space model;",
-                   "measure the link's stiffness from a free oscillation and validate the "
-                   "model against the rig;",
-                   "design a state-feedback gain with LQR in simulation, as the workbook "
-                   "teaches it (the default weights, one weight at a time, Bryson's rule, "
-                   "tuning);",
-                   "run the gain on the rig, compare simulation and measurement, and see "
-                   "what partial-state feedback does;",
-                   "(lab 003) study the link's vibration: repeated free oscillations, bending "
-                   "modes and their shapes, bandwidth and stability margins."])
+#: The objectives: a sentence and its list.
+OBJECTIVES = ("The goal is to turn the servo to a commanded angle quickly while keeping the "
+              "flexible link from swinging. On the way:", [
+                  "model the servo and link with the Lagrange method and find the linear "
+                  "state-space model;",
+                  "measure the link's stiffness from a free oscillation and validate the model "
+                  "against the rig;",
+                  "design a state-feedback gain with LQR in simulation, as the workbook "
+                  "teaches it (the default weights, one weight at a time, Bryson's rule, "
+                  "tuning);",
+                  "run the gain on the rig, compare simulation and measurement, and see what "
+                  "partial-state feedback does;",
+                  "(lab 003) study the link's vibration: repeated free oscillations, bending "
+                  "modes and their shapes, bandwidth and stability margins."])
 
 
-def _ident_rows(ctx: ReportContext) -> tuple[list, list[int]]:
+def _stiffness_results(ctx: ReportContext) -> None:
     ident, used = ctx.results["identification"], ctx.results["parameters"]["used"]
-    true = ctx.results["rig"].get("true_parameters", {})
+    n_free = ctx.figure("free_oscillation",
+                        free_oscillation_figure(ctx.runs["free_oscillation"], ident),
+                        caption="Step 3: the link angle measured by the strain gauge while the "
+                        "servo is held and the link is bent and released. Triangles mark the "
+                        "positive peaks used; the dotted line is the rest offset removed before "
+                        "measuring.", alt="free oscillation of the link")
     t, o = ident["peak_times_s"], ident["peak_values_rad"]
     rows = [["peaks used n (periods between them)", f"{len(t)} ({ident['n_periods']})", ""],
             ["time of the first peak t_1", t[0], "s"], ["time of the last peak t_n", t[-1], "s"],
@@ -90,74 +73,51 @@ def _ident_rows(ctx: ReportContext) -> tuple[list, list[int]]:
             ["link inertia Jl (rod about its end)", used["Jl"], "kg m^2"],
             ["stiffness Ks = Jl ω_n²", ident["stiffness_Nm_per_rad"], "N m/rad"],
             ["damping Bl = 2 ζ ω_n Jl", ident["damping_Nms_per_rad"], "N m s/rad"]]
-    truth = []
-    if "Ks" in true:
-        truth = [len(rows), len(rows) + 1]
-        rows += [["virtual rig's true Ks (for checking)", true["Ks"], "N m/rad"],
-                 ["identification error in Ks",
-                  100 * (ident["stiffness_Nm_per_rad"] / true["Ks"] - 1), "%"]]
-    return rows, truth
+    identification_table(ctx, rows, identified_Ks=ident["stiffness_Nm_per_rad"],
+                         unit="N m/rad",
+                         caption=f"Steps 4-5: identification from the record of Figure {n_free}")
 
 
 def _modelling(ctx: ReportContext) -> None:
-    rep, r = ctx.report, ctx.results
+    r = ctx.results
     ident, used, val = r["identification"], r["parameters"]["used"], r["validation"]
-    cfg = r["config"]
-    rep.heading("Modelling (workbook sec. 2)")
-    rep.heading("Procedure", 3)
-    rep.paragraph("Finding the stiffness (sec. 2.3.1): the goal is the link's stiffness Ks, "
-                  "from the frequency at which it swings freely.")
-    steps(rep, ["The servo is held so that only the link moves.",
-                f"The link is bent and let go; its angle α is recorded for "
-                f"{cfg['free_oscillation_s']:g} s by the strain gauge.",
-                "The peaks of the decaying swing give the period and the log decrement, and "
-                "with the link's inertia Jl = ml Ll²/3, the stiffness."])
-    rep.paragraph("Model validation (sec. 2.3.2): the goal is to see whether the model "
-                  "represents the rig.")
-    steps(rep, [f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
-                "pulse are applied to the rig and, at the same time, to the model.",
-                "The measured and simulated θ and α are compared (fit percentages)."])
-    rep.heading("Pre-lab questions (sec. 2.2)", 3)
-    model_prelab(ctx, J="J_l", body="link")
-    question(rep, "Question 8.", "The natural frequency of a response whose first and fifth "
-             "peaks are at t1 = 1.12 s and t5 = 1.71 s (damped and undamped taken as equal).")
-    rep.equation(eq.period_with_numbers(1.12, 1.71, 4, last=5))
-    answer(rep, "Five peaks span four periods, so T = 0.1475 s and ω_n ≈ ω_d = 2π/T = "
-           f"{2 * np.pi / 0.1475:.1f} rad/s ({1 / 0.1475:.2f} Hz).")
-    rep.heading("Results", 3)
-    n_free = ctx.figure("free_oscillation",
-                        free_oscillation_figure(ctx.runs["free_oscillation"], ident),
-                        caption="Step 3: the link angle measured by the strain gauge while the "
-                        "servo is held and the link is bent and released. Triangles mark the "
-                        "positive peaks used; the dotted line is the rest offset removed before "
-                        "measuring.", alt="free oscillation of the link")
-    rows, truth = _ident_rows(ctx)
-    rep.table(["quantity", "value", "unit"], rows, truth_rows=truth,
-              caption=f"Steps 4-5: identification from the record of Figure {n_free}")
-    figs = validation_results(ctx, alpha_label="link angle α (deg)")
-    n_t1 = table1(ctx)
-    rep.heading("Analysis", 3)
-    rep.paragraph("The stiffness (steps 4-5). The free oscillation is a second-order system "
-                  "(the servo is held, so only the link moves); its peaks give the period and "
-                  "the decrement, and those the frequency and the damping:")
-    for latex in eq.FREE_OSCILLATION:
-        rep.equation(latex)
-    rep.paragraph(
-        f"Here n = {len(ident['peak_times_s'])} peaks span {ident['n_periods']} periods, so "
-        f"T_osc = {ident['period_s']:.4f} s and ω_d = {ident['damped_frequency_rad_s']:.3f} "
-        f"rad/s; δ = {ident['log_decrement']:.4f} (a least-squares line through ln O_k "
-        f"against k, which uses every peak), ζ = {ident['damping_ratio']:.4f} and ω_n = "
-        f"{ident['natural_frequency_rad_s']:.3f} rad/s. With Jl = ml Ll²/3 = "
-        f"{used['Jl']:.4g} kg m², Ks = Jl ω_n² = {ident['stiffness_Nm_per_rad']:.4f} N m/rad "
-        f"and Bl = 2ζω_n Jl = {ident['damping_Nms_per_rad']:.3g} N m s/rad. The damping is so "
-        "small that ω_d and ω_n agree to "
-        f"{100 * (ident['natural_frequency_rad_s'] / ident['damped_frequency_rad_s'] - 1):.3f} "
-        "%, as the workbook assumes (step 4). (Workbook 000 prints ζ = 1/√(1 + 2π²/δ), a slip; "
-        "the relation above is the correct one, as lab 003 has it.)")
-    model_analysis(ctx, table=n_t1)
-    validation_analysis(ctx, figs, validation_reasons(r))
-    rep.heading("Conclusions", 3)
-    rep.paragraph(model_conclusion(val, body="link"))
+    modelling_section(
+        ctx, body="link", J="J_l", alpha_label="link angle α (deg)",
+        stiffness_goal="link's stiffness Ks, from the frequency at which it swings freely.",
+        stiffness_steps=[
+            "The servo is held so that only the link moves.",
+            f"The link is bent and let go; its angle α is recorded for "
+            f"{r['config']['free_oscillation_s']:g} s by the strain gauge.",
+            "The peaks of the decaying swing give the period and the log decrement, and with "
+            "the link's inertia Jl = ml Ll²/3, the stiffness."],
+        validation_steps=[
+            f"A {val['step']['input_V']:g} V step and then a {val['pulse']['input_V']:g} V "
+            "pulse are applied to the rig and, at the same time, to the model.",
+            "The measured and simulated θ and α are compared (fit percentages)."],
+        question_8=(
+            "The natural frequency of a response whose first and fifth peaks are at t1 = 1.12 "
+            "s and t5 = 1.71 s (damped and undamped taken as equal).",
+            eq.period_with_numbers(1.12, 1.71, 4, last=5),
+            "Five peaks span four periods, so T = 0.1475 s and ω_n ≈ ω_d = 2π/T = "
+            f"{2 * np.pi / 0.1475:.1f} rad/s ({1 / 0.1475:.2f} Hz)."),
+        stiffness_results=_stiffness_results,
+        stiffness_analysis=(
+            "The stiffness (steps 4-5). The free oscillation is a second-order system (the "
+            "servo is held, so only the link moves); its peaks give the period and the "
+            "decrement, and those the frequency and the damping:",
+            eq.FREE_OSCILLATION,
+            f"Here n = {len(ident['peak_times_s'])} peaks span {ident['n_periods']} periods, so "
+            f"T_osc = {ident['period_s']:.4f} s and ω_d = {ident['damped_frequency_rad_s']:.3f} "
+            f"rad/s; δ = {ident['log_decrement']:.4f} (a least-squares line through ln O_k "
+            f"against k, which uses every peak), ζ = {ident['damping_ratio']:.4f} and ω_n = "
+            f"{ident['natural_frequency_rad_s']:.3f} rad/s. With Jl = ml Ll²/3 = "
+            f"{used['Jl']:.4g} kg m², Ks = Jl ω_n² = {ident['stiffness_Nm_per_rad']:.4f} N "
+            f"m/rad and Bl = 2ζω_n Jl = {ident['damping_Nms_per_rad']:.3g} N m s/rad. The "
+            "damping is so small that ω_d and ω_n agree to "
+            f"{100 * (ident['natural_frequency_rad_s'] / ident['damped_frequency_rad_s'] - 1):.3f}"
+            " %, as the workbook assumes (step 4). (Workbook 000 prints ζ = 1/√(1 + 2π²/δ), a "
+            "slip; the relation above is the correct one, as lab 003 has it.)"),
+        validation_reasons=validation_reasons(r))
 
 
 def validation_reasons(results) -> list[str]:
@@ -192,16 +152,13 @@ WHY = {
 def _conclusions(ctx: ReportContext) -> None:
     rep, r = ctx.report, ctx.results
     stages = {k: v for k, v in ALL_STAGES.items() if k in r}
-    rep.heading("Conclusions")
-    band = r["simulation"]["settling_band_percent"]
     if "spec_set_003" in r:
         stages = {**stages, "spec_set_003": "Seed 003's 30 deg step (simulation)"}
-    conclusions_table(rep, r, stages, caption=f"workbook sec. 3.1, ±"
-                      f"{r['config']['amplitude_deg']:g} deg square wave, {band:g} % settling "
-                      "band; seed 003's step set")
-    missed_paragraphs(rep, r, stages, WHY,
-                      all_met="Every specification is met in simulation and on the rig, with full- "
-                      "and partial-state feedback.")
+    conclusions(rep, r, stages, WHY, caption=f"workbook sec. 3.1, ±"
+                f"{r['config']['amplitude_deg']:g} deg square wave, "
+                f"{r['simulation']['settling_band_percent']:g} % settling band; seed 003's "
+                "step set", all_met="Every specification is met in simulation and on the rig, "
+                "with full- and partial-state feedback.")
     d, _ = dw.study(ctx)
     if d is not None:
         rep.paragraph(f"The workbook's starting weights (Q = I, R = 1) "
@@ -244,19 +201,17 @@ def notes_text(results) -> str:
         "and the gauge zeroed, the same for every design.")
 
 
-def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
-    """Assemble the report of a link lab ``result`` and write its figures to ``figures_dir``."""
-    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
-                                   hide_truth=hide_truth)
-    rig_note(ctx, "All angles are shown in degrees; computations use radians.")
-    _objectives(ctx)
-    settings_table(ctx)
-    _modelling(ctx)
-    control_section(ctx)
+def _vibration_analysis(ctx: ReportContext) -> None:
     ctx.report.heading("Vibration analysis (lab 003)")
     add_sections(ctx, level=3)
     spec_set_003_section(ctx, "Seed 003's specification set", level=3)
-    _conclusions(ctx)
-    method_notes(ctx, "Method notes", notes_text(ctx.results))
-    parameters_table(ctx, heading="Design-model parameters", notes=(SOURCES,), appendix=True)
-    return ctx.report
+
+
+def build(result, *, figures_dir: Path, renderer=None, hide_truth: bool = False) -> Report:
+    """Assemble the report of a link lab ``result`` and write its figures to ``figures_dir``."""
+    return lab_report(result, figures_dir, renderer=renderer, hide_truth=hide_truth,
+                      units_text="All angles are shown in degrees; computations use radians.",
+                      lab_objectives=OBJECTIVES,
+                      sections=(_modelling, control_section, _vibration_analysis,
+                                _conclusions),
+                      notes=notes_text, parameter_notes=(SOURCES,))

@@ -9,7 +9,7 @@ what differs (the body's inertia symbol, the deflection's label) as arguments.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -17,10 +17,10 @@ from flexlab.plotting.figures import overlay_figure, tracking_figure, validation
 from flexlab.report import equations as eq
 from flexlab.report.sections import ReportContext, tracking_figures
 from flexlab.report.text import as_number, fixed, matrix_mathml, poles_text
-from flexlab.report.workbook import answer, question
+from flexlab.report.workbook import answer, question, steps
 
 __all__ = ["STAGE_TITLES", "fit_quality", "least_damped", "model_analysis", "worst_fit",
-           "model_conclusion", "model_prelab",
+           "model_conclusion", "model_prelab", "modelling_section",
            "partial_state_analysis", "stage_caption", "table1", "tracking_results",
            "validation_analysis", "validation_results"]
 
@@ -167,6 +167,66 @@ def model_conclusion(val: Mapping, *, body: str) -> str:
     else:
         text += "The model is good enough to design the controller on."
     return text
+
+
+def modelling_section(ctx: ReportContext, *, body: str, J: str, alpha_label: str,
+                      stiffness_goal: str, stiffness_steps: Sequence[str],
+                      validation_steps: Sequence[str], question_8: tuple[str, str, str],
+                      stiffness_results: Callable[[ReportContext], None],
+                      stiffness_analysis: tuple[str, Sequence[str], str],
+                      validation_reasons: Sequence[str]) -> None:
+    """Workbook sec. 2, the modelling: procedure, pre-lab questions, results, analysis and
+    conclusions, as the two rotary workbooks lay it out.
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        The report being built.
+    body, J, alpha_label : str
+        The spring-held body (``"link"``), its inertia's symbol (``"J_l"``) and the label
+        of its deflection's panel.
+    stiffness_goal : str
+        What finding the stiffness looks for, after "the goal is the ".
+    stiffness_steps, validation_steps : sequence of str
+        The procedure's steps of the stiffness experiment and of the model validation.
+    question_8 : (str, str, str)
+        The eighth pre-lab question, its equation (LaTeX) and its answer.
+    stiffness_results : callable
+        Adds the stiffness experiment's figures and tables.
+    stiffness_analysis : (str, sequence of str, str)
+        The analysis of the stiffness: a sentence, its equations (LaTeX), this run's
+        numbers in them.
+    validation_reasons : sequence of str
+        Why the model and the rig differ (step 15).
+    """
+    rep, val = ctx.report, ctx.results["validation"]
+    rep.heading("Modelling (workbook sec. 2)")
+    rep.heading("Procedure", 3)
+    rep.paragraph(f"Finding the stiffness (sec. 2.3.1): the goal is the {stiffness_goal}")
+    steps(rep, stiffness_steps)
+    rep.paragraph("Model validation (sec. 2.3.2): the goal is to see whether the model "
+                  "represents the rig.")
+    steps(rep, validation_steps)
+    rep.heading("Pre-lab questions (sec. 2.2)", 3)
+    model_prelab(ctx, J=J, body=body)
+    asked, latex, answered = question_8
+    question(rep, "Question 8.", asked)
+    rep.equation(latex)
+    answer(rep, answered)
+    rep.heading("Results", 3)
+    stiffness_results(ctx)
+    figures = validation_results(ctx, alpha_label=alpha_label)
+    n_t1 = table1(ctx)
+    rep.heading("Analysis", 3)
+    intro, equations, numbers = stiffness_analysis
+    rep.paragraph(intro)
+    for latex in equations:
+        rep.equation(latex)
+    rep.paragraph(numbers)
+    model_analysis(ctx, table=n_t1)
+    validation_analysis(ctx, figures, validation_reasons)
+    rep.heading("Conclusions", 3)
+    rep.paragraph(model_conclusion(val, body=body))
 
 
 def stage_caption(amplitude_deg: float):

@@ -18,10 +18,14 @@ from typing import Any
 from flexlab.plotting.render import render_figure
 from flexlab.report.html import Report
 from flexlab.report.text import with_numbers
+from flexlab.report.workbook import objectives
 from flexlab.runs import Run
 
-__all__ = ["ReportContext", "method_notes", "parameters_table", "rig_note", "settings_table",
-           "tracking_figures"]
+__all__ = ["ReportContext", "identification_table", "lab_report", "method_notes",
+           "parameters_table", "rig_note", "settings_table", "tracking_figures"]
+
+#: A section of a lab's report: it appends its part through the context.
+Section = Callable[["ReportContext"], None]
 
 
 @dataclass
@@ -147,3 +151,49 @@ def method_notes(ctx: ReportContext, heading: str, text: str) -> None:
     """How the numbers were measured: a note in the appendix."""
     ctx.report.heading(heading, appendix=True)
     ctx.report.paragraph(text, css_class="note")
+
+
+def identification_table(ctx: ReportContext, rows: Sequence[list], *, identified_Ks: float,
+                         unit: str, caption: str,
+                         more_truth: Sequence[tuple[str, str, str]] = ()) -> int | None:
+    """The identification's ``[quantity, value, unit]`` rows as a table.
+
+    On a virtual rig (its true parameters known) the rows end with the true Ks, the
+    identification's error in it and ``more_truth``'s ``(label, true parameter, unit)``
+    rows, all tagged as truth.
+    """
+    true = ctx.results["rig"].get("true_parameters", {})
+    rows, truth = list(rows), []
+    if "Ks" in true:
+        checks = [["virtual rig's true Ks (for checking)", true["Ks"], unit],
+                  ["identification error in Ks", 100 * (identified_Ks / true["Ks"] - 1), "%"],
+                  *[[label, true[key], key_unit] for label, key, key_unit in more_truth]]
+        truth = list(range(len(rows), len(rows) + len(checks)))
+        rows += checks
+    return ctx.report.table(["quantity", "value", "unit"], rows, truth_rows=truth,
+                            caption=caption)
+
+
+def lab_report(result, figures_dir: Path, *, renderer=None, hide_truth: bool = False,
+               units_text: str, lab_objectives: tuple[str, Sequence[str]],
+               sections: Sequence[Section], notes: Callable[[Mapping[str, Any]], str],
+               parameter_notes: Sequence[str]) -> Report:
+    """The report of a lab ``result`` in the order every lab's report has.
+
+    The rig note (with ``units_text``), the objectives (``lab_objectives``: a sentence
+    and its list), the settings, the lab's own ``sections`` in turn, then in the
+    appendix the method notes (``notes(results)``) and the design model's parameters
+    with ``parameter_notes`` below them.  The figures are written to ``figures_dir``.
+    """
+    ctx = ReportContext.for_result(result, figures_dir, renderer=renderer,
+                                   hide_truth=hide_truth)
+    rig_note(ctx, units_text)
+    ctx.report.heading("Objectives")
+    objectives(ctx.report, *lab_objectives)
+    settings_table(ctx)
+    for section in sections:
+        section(ctx)
+    method_notes(ctx, "Method notes", notes(ctx.results))
+    parameters_table(ctx, heading="Design-model parameters", notes=parameter_notes,
+                     appendix=True)
+    return ctx.report

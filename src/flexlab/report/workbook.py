@@ -27,8 +27,9 @@ from typing import Any
 from flexlab.report.html import Report, pass_fail
 from flexlab.report.text import as_number, table_value
 
-__all__ = ["answer", "conclusions_table", "described", "margin_text", "missed_paragraphs",
-           "objectives", "question", "shortfalls", "specifications_list", "steps"]
+__all__ = ["answer", "conclusions", "conclusions_table", "described", "margin_text",
+           "missed_paragraphs", "objectives", "question", "shortfalls", "specifications_list",
+           "steps"]
 
 
 def steps(rep: Report, items: Sequence[str], *, raw: bool = False) -> None:
@@ -143,3 +144,12 @@ def missed_paragraphs(rep: Report, results: Mapping[str, Any], stages: Mapping[s
     for name, texts in by_stage.items():
         rep.paragraph(f"{titles[name]}: {'; '.join(texts)}. Why: "
                       f"{why.get(name, 'see its figure')}.")
+
+
+def conclusions(rep: Report, results: Mapping[str, Any], stages: Mapping[str, str],
+                why: Mapping[str, str], *, caption: str, all_met: str) -> None:
+    """The report's conclusions: every specification's verdict (:func:`conclusions_table`)
+    and a paragraph for each stage that misses one (:func:`missed_paragraphs`)."""
+    rep.heading("Conclusions")
+    conclusions_table(rep, results, stages, caption=caption)
+    missed_paragraphs(rep, results, stages, why, all_met=all_met)
