@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from collections.abc import Callable, Mapping
 from datetime import datetime, timezone
 from pathlib import Path
@@ -78,6 +77,7 @@ from flexlab.report.folder_checks import (
     stale_temporary_folders,
 )
 from flexlab.report.output_manifest import DEFAULT_REQUIRED_BYTES, Manifest, OutputPlan
+from flexlab.report.stage_data import PLAIN_NAME, StageData
 from flexlab.rigs.interrupts import interruption
 
 __all__ = ["DEFAULT_REQUIRED_BYTES", "EARLIER", "LOCK", "MARKER", "RESERVE", "OutputFolder",
@@ -90,10 +90,9 @@ EARLIER = "earlier-runs"
 #: Space held from the start of a run and given back when a write fails, so that the
 #: record of the failure (marker, results.json) still fits on a disk that filled up.
 RESERVE_BYTES = 1_000_000
-_STAGE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
-class OutputFolder:
+class OutputFolder(StageData):
     """The output folder of one lab run (see the module documentation).
 
     The folder holds ``results.json``, ``report.html`` (and ``report.pdf`` with
@@ -275,81 +274,7 @@ class OutputFolder:
             self._write_marker(best_effort=True)
         self._release(remove_created=not self._began)
 
-    # --- writing ------------------------------------------------------------------
-    def stage_written(self, name: str, run) -> tuple[Path, ...]:
-        """Write one stage's data (``data/<name>.csv`` and ``.mat``) right away.
-
-        Parameters
-        ----------
-        name : str
-            Stage name (letters, digits, ``_ . -``), e.g. ``"free_oscillation"``.
-        run : Run
-            The stage's record.
-
-        Returns
-        -------
-        tuple of Path
-            The files written.
-
-        Raises
-        ------
-        OutputError
-            A file could not be written (e.g. a full disk); the files written before
-            are kept.
-        ValueError
-            A malformed or repeated stage name.
-        """
-        _check_stage_name(name)
-        if name in self._manifest.stages:
-            raise ValueError(f"stage {name!r} was written already")
-        written = self._write_run(name, run)
-        self._manifest.stages.append(name)
-        self._metas[name] = run.meta
-        self._drop_stream(name)
-        self._write_marker()
-        return written
-
-    def stream_file(self, name: str) -> Path:
-        """Where a stage's samples stream while it runs: ``data/<name>.stream.csv``.
-
-        The file and its status (``.stream.json``) are listed in the marker, so a killed
-        run's stream is kept with its result; :meth:`stage_written` and
-        :meth:`partial_written` remove them once the stage's own files are written.
-        """
-        _check_stage_name(name)
-        self._begin()
-        self._mkdir(self.path / "data")
-        for rel in (f"data/{name}.stream.csv", f"data/{name}.stream.json"):
-            if rel not in self._manifest.files:
-                self._manifest.files.append(rel)
-        self._write_marker()
-        return self.path / "data" / f"{name}.stream.csv"
-
-    def partial_written(self, name: str, run) -> tuple[Path, ...]:
-        """Write the samples of a stage cut short (``data/<name>.partial.csv`` and ``.mat``).
-
-        The stage is recorded as the one cut (``stage_cut`` in the marker and in the
-        ``results.json`` of the interrupted or failed run): its name, why it stopped and
-        how many samples it kept.
-        """
-        _check_stage_name(name)
-        written = self._write_run(f"{name}.partial", run)
-        t = run.time
-        self._manifest.cut = {
-            "stage": name, "reason": run.meta.get("stop_reason"), "samples": int(t.size),
-            "recorded_s": float(t[-1] + float(run.meta.get("sample_time_s") or 0.0))
-            if t.size else 0.0,
-            "files": [p.relative_to(self.path).as_posix() for p in written]}
-        self._metas[f"{name}.partial"] = run.meta
-        self._drop_stream(name)
-        self._write_marker()
-        return written
-
-    @property
-    def stage_cut(self) -> dict[str, Any] | None:
-        """The stage cut short (see :meth:`partial_written`), or ``None``."""
-        return None if self._manifest.cut is None else dict(self._manifest.cut)
-
+    # --- writing (the stages' data: :class:`~flexlab.report.stage_data.StageData`) -----
     def write_results(self, results: Mapping[str, Any]) -> Path:
         """Write ``results.json`` (JSON-safe: infinities as ``"inf"``)."""
         from flexlab.jsonio import json_ready
@@ -412,7 +337,7 @@ class OutputFolder:
         >>> path.read_text(), read_marker(folder.path / MARKER)["files"]
         ('{}\\n', ['study.json'])
         """
-        if not _STAGE_NAME.fullmatch(name) or name in (MARKER, LOCK, RESERVE, EARLIER):
+        if not PLAIN_NAME.fullmatch(name) or name in (MARKER, LOCK, RESERVE, EARLIER):
             raise ValueError(f"{name!r} is not a plain file name of a result")
         self._begin()
         target = self.path / name
@@ -475,46 +400,7 @@ class OutputFolder:
             paths["pdf"] = self.path / "report.pdf"
         return paths
 
-    @property
-    def stages(self) -> tuple[str, ...]:
-        """The stages written so far."""
-        return tuple(self._manifest.stages)
-
     # --- internals ----------------------------------------------------------------
-    def _write_run(self, name: str, run) -> tuple[Path, ...]:
-        self._begin()
-        data = self.path / "data"
-        self._mkdir(data)
-        written = []
-        for suffix, writer in ((".csv", run.to_csv), (".mat", run.to_mat)):
-            target = data / f"{name}{suffix}"
-            self._write(f"data/{name}{suffix}", lambda p=target, w=writer: w(p))
-            written.append(target)
-        return tuple(written)
-
-    def _drop_stream(self, name: str) -> None:
-        """Remove a stage's stream files (its own files hold the samples now)."""
-        for rel in (f"data/{name}.stream.csv", f"data/{name}.stream.json"):
-            if rel in self._manifest.files:
-                try:
-                    (self.path / rel).unlink(missing_ok=True)
-                except OSError:
-                    continue  # left on disk, and listed
-                self._manifest.files.remove(rel)
-
-    def _write_stage_provenance(self) -> None:
-        """``data/runs.json`` of the stages written, after a run that did not finish."""
-        if not self._metas or "data/runs.json" in self._manifest.files:
-            return
-        from flexlab.runs import json_default
-
-        text = json.dumps(self._metas, indent=1, default=json_default) + "\n"
-        try:
-            atomic_write(self.path / "data" / "runs.json", lambda f: f.write(text))
-        except OutputError:
-            return
-        self._manifest.files.append("data/runs.json")
-
     def _begin(self) -> None:
         """Before the first write: keep the earlier result, then write the new marker."""
         if self._began:
@@ -637,11 +523,6 @@ class OutputFolder:
                 self.path.rmdir()  # only if still empty
             except OSError:
                 pass
-
-
-def _check_stage_name(name: str) -> None:
-    if not _STAGE_NAME.fullmatch(name):
-        raise ValueError(f"stage name {name!r} is not a plain file name")
 
 
 def _reason(exc: OutputError) -> str:
