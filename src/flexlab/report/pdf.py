@@ -93,12 +93,14 @@ def write_pdf(page: str, path: str | os.PathLike, *, base_url: str | None = None
     Returns
     -------
     Path
-        ``path``.
+        The PDF written (``path``).
 
     Raises
     ------
     MissingDependencyError
         WeasyPrint, ziamath or Pango is missing (see :func:`check_pdf_available`).
+    OutputError
+        The PDF could not be written (:func:`flexlab.fileio.atomic_write`).
     """
     check_pdf_available()
     import logging
