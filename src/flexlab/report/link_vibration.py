@@ -39,7 +39,10 @@ def add_sections(ctx: ReportContext, *, level: int = 2) -> None:
                              f"{rf['error']}")
     else:
         _table_b1(ctx, rf, repeated, true)
-    _rest(ctx, level)
+    _bending_modes(ctx, level)
+    _mode_shapes(ctx, level)
+    _bandwidth_and_margins(ctx, level)
+    _simulation_against_experiment(ctx, level)
 
 
 def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
@@ -87,13 +90,10 @@ def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
     rep.paragraph(text)
 
 
-def _rest(ctx: ReportContext, level: int) -> None:
-    rep, r = ctx.report, ctx.results
+def _bending_modes(ctx: ReportContext, level: int) -> None:
+    """Beam theory's bending modes against the chirp experiment's peaks."""
+    rep, m = ctx.report, ctx.results["modes"]
     modes = ctx.result.part("modes")
-    frequency = ctx.result.part("frequency_analysis")
-    simulations = ctx.result.part("simulation_vs_experiment")
-    # --- beam theory and chirp -------------------------------------------------------------
-    m = r["modes"]
     th = m["beam_theory"]
     rep.heading("Bending modes: beam theory and the chirp experiment", level)
     inp = th["inputs"]
@@ -141,7 +141,11 @@ def _rest(ctx: ReportContext, level: int) -> None:
         "(4.6941/1.8751)² = 6.27 times the first. The strain gauge reads root curvature, so the "
         "second mode shows up strongly in α although the tip hardly moves in it.")
 
-    # --- mode shapes --------------------------------------------------------------------------
+
+def _mode_shapes(ctx: ReportContext, level: int) -> None:
+    """The shapes of the first bending modes and their nodes (Table B.2)."""
+    rep, m = ctx.report, ctx.results["modes"]
+    modes = ctx.result.part("modes")
     rep.heading("Mode shapes (Table B.2)", level)
     twin = all(s.from_twin for s in modes.shapes)
     if modes.shapes and not twin:  # a real rig: the shape from the measured frequency
@@ -191,8 +195,11 @@ def _rest(ctx: ReportContext, level: int) -> None:
         rep.paragraph("This rig cannot report its deflection shape; observe the nodes by eye "
                       "while the sine runs, as the lab describes.")
 
-    # --- frequency analysis ---------------------------------------------------------------
-    fa = r["frequency_analysis"]
+
+def _bandwidth_and_margins(ctx: ReportContext, level: int) -> None:
+    """The closed loop's bandwidth and the loop's stability margins."""
+    rep, fa = ctx.report, ctx.results["frequency_analysis"]
+    frequency = ctx.result.part("frequency_analysis")
     rep.heading("Bandwidth and stability margins", level)
     f4 = ctx.figure("bode", bode_figure(frequency, which="both"),
                          caption="Top: the closed loop from θ_d to θ with u = K (x_d − x), "
@@ -218,8 +225,11 @@ def _rest(ctx: ReportContext, level: int) -> None:
         "margin. The margins come from python-control and are checked by an independent "
         "frequency sweep of L(jω); in results.json infinities are written as \"inf\".")
 
-    # --- simulation vs experiment ----------------------------------------------------------
-    sv = r["simulation_vs_experiment"]
+
+def _simulation_against_experiment(ctx: ReportContext, level: int) -> None:
+    """The model simulated from the rig's measured initial state, against the rig."""
+    rep, sv = ctx.report, ctx.results["simulation_vs_experiment"]
+    simulations = ctx.result.part("simulation_vs_experiment")
     rep.heading("Simulation against experiment", level)
     nums = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
