@@ -39,10 +39,9 @@ def add_sections(ctx: ReportContext, *, level: int = 2) -> None:
                              f"{rf['error']}")
     else:
         _table_b1(ctx, rf, repeated, true)
-    _bending_modes(ctx, level)
-    _mode_shapes(ctx, level)
-    _bandwidth_and_margins(ctx, level)
-    _simulation_against_experiment(ctx, level)
+    for heading, name, section in _SECTIONS:
+        ctx.report.heading(heading, level)
+        section(ctx, r[name], ctx.result.part(name))
 
 
 def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
@@ -90,12 +89,10 @@ def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
     rep.paragraph(text)
 
 
-def _bending_modes(ctx: ReportContext, level: int) -> None:
+def _bending_modes(ctx: ReportContext, m: dict, modes) -> None:
     """Beam theory's bending modes against the chirp experiment's peaks."""
-    rep, m = ctx.report, ctx.results["modes"]
-    modes = ctx.result.part("modes")
+    rep = ctx.report
     th = m["beam_theory"]
-    rep.heading("Bending modes: beam theory and the chirp experiment", level)
     inp = th["inputs"]
     rep.paragraph(
         f"Euler-Bernoulli clamped-free beam (lab 003 eqs. 1.24-1.26): E = {inp['E']:.3g} Pa, "
@@ -142,11 +139,9 @@ def _bending_modes(ctx: ReportContext, level: int) -> None:
         "second mode shows up strongly in α although the tip hardly moves in it.")
 
 
-def _mode_shapes(ctx: ReportContext, level: int) -> None:
+def _mode_shapes(ctx: ReportContext, m: dict, modes) -> None:
     """The shapes of the first bending modes and their nodes (Table B.2)."""
-    rep, m = ctx.report, ctx.results["modes"]
-    modes = ctx.result.part("modes")
-    rep.heading("Mode shapes (Table B.2)", level)
+    rep = ctx.report
     twin = all(s.from_twin for s in modes.shapes)
     if modes.shapes and not twin:  # a real rig: the shape from the measured frequency
         f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
@@ -196,11 +191,9 @@ def _mode_shapes(ctx: ReportContext, level: int) -> None:
                       "while the sine runs, as the lab describes.")
 
 
-def _bandwidth_and_margins(ctx: ReportContext, level: int) -> None:
+def _bandwidth_and_margins(ctx: ReportContext, fa: dict, frequency) -> None:
     """The closed loop's bandwidth and the loop's stability margins."""
-    rep, fa = ctx.report, ctx.results["frequency_analysis"]
-    frequency = ctx.result.part("frequency_analysis")
-    rep.heading("Bandwidth and stability margins", level)
+    rep = ctx.report
     f4 = ctx.figure("bode", bode_figure(frequency, which="both"),
                          caption="Top: the closed loop from θ_d to θ with u = K (x_d − x), "
                          "full- and partial-state feedback, on the design model (dotted: the "
@@ -226,11 +219,9 @@ def _bandwidth_and_margins(ctx: ReportContext, level: int) -> None:
         "frequency sweep of L(jω); in results.json infinities are written as \"inf\".")
 
 
-def _simulation_against_experiment(ctx: ReportContext, level: int) -> None:
+def _simulation_against_experiment(ctx: ReportContext, sv: dict, simulations) -> None:
     """The model simulated from the rig's measured initial state, against the rig."""
-    rep, sv = ctx.report, ctx.results["simulation_vs_experiment"]
-    simulations = ctx.result.part("simulation_vs_experiment")
-    rep.heading("Simulation against experiment", level)
+    rep = ctx.report
     nums = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
         s = sv[key]
@@ -266,3 +257,12 @@ def _simulation_against_experiment(ctx: ReportContext, level: int) -> None:
         "voltage starts θ̈ positive and α̈ negative. The simulation differs from the rig "
         "because the rig has Coulomb friction, a different viscous friction, the higher "
         "bending modes the lumped model lacks, and gauge noise and offset.")
+
+
+#: The sections after Table B.1: heading, the name of their results (and typed part), the
+#: function that writes them.
+_SECTIONS = (("Bending modes: beam theory and the chirp experiment", "modes", _bending_modes),
+             ("Mode shapes (Table B.2)", "modes", _mode_shapes),
+             ("Bandwidth and stability margins", "frequency_analysis", _bandwidth_and_margins),
+             ("Simulation against experiment", "simulation_vs_experiment",
+              _simulation_against_experiment))
