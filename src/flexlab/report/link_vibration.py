@@ -39,7 +39,9 @@ def add_sections(ctx: ReportContext, *, level: int = 2) -> None:
                              f"{rf['error']}")
     else:
         _table_b1(ctx, rf, repeated, true)
-    _rest(ctx, level)
+    for heading, name, section in _SECTIONS:
+        ctx.report.heading(heading, level)
+        section(ctx, r[name], ctx.result.part(name))
 
 
 def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
@@ -87,15 +89,10 @@ def _table_b1(ctx: ReportContext, rf, repeated, true) -> None:
     rep.paragraph(text)
 
 
-def _rest(ctx: ReportContext, level: int) -> None:
-    rep, r = ctx.report, ctx.results
-    modes = ctx.result.part("modes")
-    frequency = ctx.result.part("frequency_analysis")
-    simulations = ctx.result.part("simulation_vs_experiment")
-    # --- beam theory and chirp -------------------------------------------------------------
-    m = r["modes"]
+def _bending_modes(ctx: ReportContext, m: dict, modes) -> None:
+    """Beam theory's bending modes against the chirp experiment's peaks."""
+    rep = ctx.report
     th = m["beam_theory"]
-    rep.heading("Bending modes: beam theory and the chirp experiment", level)
     inp = th["inputs"]
     rep.paragraph(
         f"Euler-Bernoulli clamped-free beam (lab 003 eqs. 1.24-1.26): E = {inp['E']:.3g} Pa, "
@@ -141,8 +138,10 @@ def _rest(ctx: ReportContext, level: int) -> None:
         "(4.6941/1.8751)² = 6.27 times the first. The strain gauge reads root curvature, so the "
         "second mode shows up strongly in α although the tip hardly moves in it.")
 
-    # --- mode shapes --------------------------------------------------------------------------
-    rep.heading("Mode shapes (Table B.2)", level)
+
+def _mode_shapes(ctx: ReportContext, m: dict, modes) -> None:
+    """The shapes of the first bending modes and their nodes (Table B.2)."""
+    rep = ctx.report
     twin = all(s.from_twin for s in modes.shapes)
     if modes.shapes and not twin:  # a real rig: the shape from the measured frequency
         f3 = ctx.figure("mode_shapes", mode_shape_figure(modes.shapes),
@@ -191,9 +190,10 @@ def _rest(ctx: ReportContext, level: int) -> None:
         rep.paragraph("This rig cannot report its deflection shape; observe the nodes by eye "
                       "while the sine runs, as the lab describes.")
 
-    # --- frequency analysis ---------------------------------------------------------------
-    fa = r["frequency_analysis"]
-    rep.heading("Bandwidth and stability margins", level)
+
+def _bandwidth_and_margins(ctx: ReportContext, fa: dict, frequency) -> None:
+    """The closed loop's bandwidth and the loop's stability margins."""
+    rep = ctx.report
     f4 = ctx.figure("bode", bode_figure(frequency, which="both"),
                          caption="Top: the closed loop from θ_d to θ with u = K (x_d − x), "
                          "full- and partial-state feedback, on the design model (dotted: the "
@@ -218,9 +218,10 @@ def _rest(ctx: ReportContext, level: int) -> None:
         "margin. The margins come from python-control and are checked by an independent "
         "frequency sweep of L(jω); in results.json infinities are written as \"inf\".")
 
-    # --- simulation vs experiment ----------------------------------------------------------
-    sv = r["simulation_vs_experiment"]
-    rep.heading("Simulation against experiment", level)
+
+def _simulation_against_experiment(ctx: ReportContext, sv: dict, simulations) -> None:
+    """The model simulated from the rig's measured initial state, against the rig."""
+    rep = ctx.report
     nums = []
     for key, title in (("full_state", "full-state"), ("partial_state", "partial-state")):
         s = sv[key]
@@ -256,3 +257,12 @@ def _rest(ctx: ReportContext, level: int) -> None:
         "voltage starts θ̈ positive and α̈ negative. The simulation differs from the rig "
         "because the rig has Coulomb friction, a different viscous friction, the higher "
         "bending modes the lumped model lacks, and gauge noise and offset.")
+
+
+#: The sections after Table B.1: heading, the name of their results (and typed part), the
+#: function that writes them.
+_SECTIONS = (("Bending modes: beam theory and the chirp experiment", "modes", _bending_modes),
+             ("Mode shapes (Table B.2)", "modes", _mode_shapes),
+             ("Bandwidth and stability margins", "frequency_analysis", _bandwidth_and_margins),
+             ("Simulation against experiment", "simulation_vs_experiment",
+              _simulation_against_experiment))
