@@ -20,7 +20,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -38,10 +37,15 @@ from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.cart_design_space import design_space as cart_design_space
+from flexlab.labs.design_space import DesignSpace
+from flexlab.labs.lab_module import lab_of_module, start_run
 from flexlab.labs.linear_flexible_joint_tuning import tuning_problem
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rehydrate import cart as rehydrate_cart
+from flexlab.labs.settings import cart_settings
 from flexlab.params.core import ParameterSet
 from flexlab.params.ip02 import IP02_IO, linear_flexible_joint_nominal
 from flexlab.plants import linear_flexible_joint as plant
@@ -481,13 +485,9 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
     ``bench`` (:class:`flexlab.bench.session.LabBench`) is the person asked before each
     stage on the rig and where each stage goes as it ends (default: nobody, nowhere).
     """
-    config = config or LinearFlexibleJointConfig()
-    check_config(config)
-    say = progress or (lambda msg: None)
-    bench = bench if bench is not None else LabBench()
-    rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
+    config, say, bench, rig, base_params = start_run(
+        LAB, config, rig_factory=rig_factory, progress=progress, bench=bench)
     dt = rig.sample_time_s
-    base_params = LAB.parameters(config.overrides)
     runs: dict[str, Run] = {}
 
     if hasattr(rig, "recalibrate"):
@@ -551,121 +551,11 @@ def run_lab(*, config: LinearFlexibleJointConfig | None = None,
                      stages=stages, runs=runs)
 
 
-#: The integral actions the cart's design offers: the lab's LQI, the workbook's Ki slider on
-#: the LQR gain (in-lab step 13), or none (the LQR stage).
-INTEGRAL_ACTIONS = ("LQI (q5 weights the integral)", "Ki set by hand", "none (LQR)")
-#: Starting maxima of Bryson's rule: the setpoint's 20 mm on both carts, 0.2 m/s, 10 V
-#: (lab 004 gives no Bryson ranges; flexlab's choice).
-BRYSON_MAXIMA = {"x_c": 0.02, "x_2": 0.02, "x_c_dot": 0.2, "x_2_dot": 0.2, "Vm": 10.0}
-
-
-def plant_family(params: Mapping[str, float]) -> tuple[tuple[str, dict[str, float]], ...]:
-    """The uncertainty band's plants: the twin's spreads, ``Ks`` +-20 %, ``Beq`` +15 %,
-    ``Beq2`` +30 %."""
-    ks, beq, beq2 = float(params["Ks"]), float(params["Beq"]), float(params["Beq2"])
-    return (("Ks -20 %", {"Ks": 0.8 * ks}), ("Ks +20 %", {"Ks": 1.2 * ks}),
-            ("Beq +15 %", {"Beq": 1.15 * beq}), ("Beq2 +30 %", {"Beq2": 1.3 * beq2}))
-
-
-def design_space():
-    """LQR, LQI and the workbook's Ki as knobs (q1..q5, R, Ki, the integral action)."""
-    from flexlab.labs.design_space import Choice, DesignSpace, Knob, state_feedback_design
-
-    config = LinearFlexibleJointConfig()
-    cut = tuple(float(c) for c in config.derivative_cutoff_rad_s)
-
-    def design(params, values, *, gain=None):
-        model = linear_model(params)
-        mode = values["integral"]
-        q = [values[f"q{i}"] for i in range(1, 6 if mode == INTEGRAL_ACTIONS[0] else 5)]
-        integral = None
-        if gain is not None:
-            g = np.asarray(gain, dtype=float).ravel()
-            ki = float(g[4]) if g.size == 5 else (values["ki"] if mode == INTEGRAL_ACTIONS[1]
-                                                   else 0.0)
-            made = state_feedback_design(model, g[:4] if g.size == 5 else g, integral_gain=ki,
-                                         output="x_2")
-            rule = made.rule
-        elif mode == INTEGRAL_ACTIONS[0]:
-            check_config(dataclasses.replace(config, lqi_q=tuple(q), lqi_r=values["r"]))
-            made = integral = lqi(model, Q=np.diag(q), R=values["r"], output="x_2")
-            ki = integral.Ki
-            rule = f"LQI, Q = diag({', '.join(f'{v:g}' for v in q)}), R = {values['r']:g}"
-        else:
-            check_config(dataclasses.replace(config, q=tuple(q), r=values["r"]))
-            base = lqr(model, Q=np.diag(q), R=values["r"])
-            ki = values["ki"] if mode == INTEGRAL_ACTIONS[1] else 0.0
-            rule = f"LQR, Q = diag({', '.join(f'{v:g}' for v in q)}), R = {values['r']:g}"
-            made = base if not ki else state_feedback_design(
-                model, base.gain, integral_gain=ki, output="x_2", base=base,
-                rule=f"{rule}, Ki = {ki:g} set by hand")
-        k = np.asarray(made.K, dtype=float).ravel()
-
-        def factory(setpoint, dt, vmax, with_integral):
-            return feedback(k, config, sample_time_s=dt, max_voltage_V=vmax, setpoint=setpoint,
-                            integral_gain=ki if with_integral else 0.0)
-
-        return LabDesign(LAB.id, params, model, made, factory, lqi=integral, rule=rule,
-                         reference_states=REFERENCE_STATES,
-                         control_law=LQI_LAW if ki else LQR_LAW,
-                         controller={"positions": ("x_c", "x_2"), "velocity": "filtered "
-                                     "derivative", "cutoff_rad_s": cut, "zero_at_start": (),
-                                     "integral_gain": ki, **config.integrator_summary()})
-
-    start_q, start_r = config.lqi_weights()
-    start_ki = lqi(linear_model(nominal_parameters()), Q=np.diag(start_q), R=start_r,
-                   output="x_2").Ki
-    names = ("x_c", "x₂", "ẋ_c", "ẋ₂", "∫(x_d − x₂)")
-    knobs = tuple(Knob(f"q{i}", f"q{i} ({n})", v, 1e-2 if i < 5 else 1.0, 1e9 if i < 5 else 1e12,
-                       scale="log", group="Q", help=f"weight on {n} in the cost")
-                  for i, (n, v) in enumerate(zip(names, start_q, strict=True), start=1))
-    knobs += (Knob("r", "R (Vm)", start_r, 1e-3, 1e3, scale="log", group="R",
-                   help="weight on the motor voltage in the cost"),
-              Knob("ki", "Ki", round(float(start_ki), 3), 0.0, 5e4, unit="V/(m*s)",
-                   group="integral", help="gain on the integral of the load-cart error, set "
-                                          "by hand as the workbook's slider"))
-
-    def active(values):
-        mode = values.get("integral", INTEGRAL_ACTIONS[0])
-        base = {"q1", "q2", "q3", "q4", "r"}
-        return base | ({"q5"} if mode == INTEGRAL_ACTIONS[0] else
-                       {"ki"} if mode == INTEGRAL_ACTIONS[1] else set())
-
-    from flexlab.design.bryson import bryson_weights
-
-    bryson = bryson_weights(BRYSON_MAXIMA, states=("x_c", "x_2", "x_c_dot", "x_2_dot"),
-                            inputs=("Vm",))
-    presets = {
-        "flexlab LQI (the lab's default)": {
-            **{f"q{i}": v for i, v in enumerate(start_q, start=1)}, "r": start_r,
-            "integral": INTEGRAL_ACTIONS[0]},
-        "flexlab LQR stage": {**{f"q{i}": v for i, v in enumerate(DEFAULT_Q, start=1)},
-                              "r": DEFAULT_R, "integral": INTEGRAL_ACTIONS[2]},
-        "lab 004 start (Q = diag(0, 1, 0, 0), R = 0.5)": {
-            "q1": 0.0, "q2": 1.0, "q3": 0.0, "q4": 0.0, "r": 0.5,
-            "integral": INTEGRAL_ACTIONS[2]},
-        "Q = I, R = 1": {"q1": 1.0, "q2": 1.0, "q3": 1.0, "q4": 1.0, "r": 1.0,
-                         "integral": INTEGRAL_ACTIONS[2]},
-        "Bryson (setpoint, 0.2 m/s, 10 V)": {
-            **{f"q{i}": v for i, v in enumerate(bryson.q, start=1)}, "r": bryson.r,
-            "integral": INTEGRAL_ACTIONS[2]},
-    }
-    return DesignSpace(
-        "LQR and LQI", knobs, design,
-        choices=(Choice("integral", "integral action", INTEGRAL_ACTIONS, INTEGRAL_ACTIONS[0],
-                        help="the lab's LQI, the workbook's Ki slider on the LQR gain, or none"),),
-        presets=presets, plant_family=plant_family, bryson_maxima=BRYSON_MAXIMA, active=active,
-        notes=("lab 004's LQR tuning dialog starts from Q = diag(0, 1, 0, 0), R = 0.5 (preset "
-               "'lab 004 start'); the page opens on flexlab's default LQI weights",
-               "Ki by hand: lab 004 in-lab step 13's slider gain on the integral of the "
-               "x_2 error"))
-
-
-def workbook_settings(config):
-    """The run's settings beside workbook 004's (:mod:`flexlab.labs.settings`)."""
-    from flexlab.labs.settings import cart_settings
-
-    return cart_settings(config)
+def design_space() -> DesignSpace:
+    """LQR, LQI and the workbook's Ki as the studio's knobs
+    (:mod:`flexlab.labs.cart_design_space`)."""
+    return cart_design_space(LAB, lqr_law=LQR_LAW, lqi_law=LQI_LAW, lqr_q=DEFAULT_Q,
+                             lqr_r=DEFAULT_R)
 
 
 def _build_report(result: LabResult, **options):
@@ -677,21 +567,14 @@ def _build_report(result: LabResult, **options):
 
 def rehydrate(results, runs) -> LabResult:
     """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.cart`)."""
-    from flexlab.labs.rehydrate import cart
-
-    return cart(LAB, results, runs)
+    return rehydrate_cart(LAB, results, runs)
 
 
-LAB = Lab(**info_of(__name__), config_type=LinearFlexibleJointConfig,
-          design_method="LQR and LQI", nominal_parameters=nominal_parameters,
-          linear_model=linear_model, oscillating_body=oscillating_body,
-          make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
-          procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
-          build_report=_build_report, default_design=default_design,
-          reference_states=REFERENCE_STATES, runtime_controller=runtime_controller,
-          draw_twin_parameters=draw_twin_parameters, simulate_design=simulate_design,
-          design_space=design_space, tuning_problem=tuning_problem,
-          frequency_analysis_note="analyze frequency covers the rotary labs (reference on "
-          "theta, output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, "
-          "0, 0], not analysed yet",
-          workbook_settings=workbook_settings, rehydrate=rehydrate)
+LAB = lab_of_module(
+    info_of(__name__), globals(), config_type=LinearFlexibleJointConfig,
+    design_method="LQR and LQI", procedure=run_lab, build_report=_build_report,
+    reference_states=REFERENCE_STATES, tuning_problem=tuning_problem,
+    workbook_settings=cart_settings,
+    frequency_analysis_note="analyze frequency covers the rotary labs (reference on theta, "
+    "output theta); the linear flexible joint tracks x_2 with x_ref = [x_d, x_d, 0, 0], not "
+    "analysed yet")

@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from flexlab.analysis.specs import Spec
 from flexlab.bench import steps
 from flexlab.bench.session import LabBench
 from flexlab.control.observer import HighGainObserver
@@ -31,39 +30,32 @@ from flexlab.control.state_feedback import StateFeedback
 from flexlab.design.place import desired_poles, place
 from flexlab.errors import DesignError
 from flexlab.identify.sweep import identify_sweep
-from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.design_space import DesignSpace
+from flexlab.labs.joint_design_space import design_space as joint_design_space
+from flexlab.labs.lab_module import lab_of_module, start_run
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rehydrate import joint as rehydrate_joint
 from flexlab.labs.rotary_designs import check_estimation
 from flexlab.labs.rotary_flexible_joint_tuning import tuning_problem
+from flexlab.labs.rotary_lab import RotaryTrackingConfig, rotary_specs, rotary_summary_lines
+from flexlab.labs.settings import joint_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
 from flexlab.params.rotflex import rotary_flexible_joint_nominal
 from flexlab.plants import rotary_flexible_joint as plant
-from flexlab.report.text import stage_line
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.signals import Chirp, sample_times, workbook_square_wave
-from flexlab.tracking import (
-    TrackingSetup,
-    TrackingStage,
-    angle,
-    run_tracking,
-    voltage_ripple_rms,
-)
+from flexlab.signals import Chirp, sample_times
+from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, voltage_ripple_rms
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 001, sec. 3.1 (4 % settling band).
-SPECS = (
-    Spec("settling_time", "Servo angle settling time", "settling_time_s", 0.5, "s"),
-    Spec("overshoot", "Servo angle percent overshoot", "overshoot_percent", 5.0, "%"),
-    Spec("deflection", "Maximum arm deflection", "max_abs_deflection_deg", 12.5, "deg"),
-    Spec("voltage", "Maximum motor voltage", "max_abs_voltage_V", 10.0, "V"),
-)
+SPECS = rotary_specs(overshoot_percent=5.0, body="arm", max_deflection_deg=12.5)
 
 #: Software limit on the joint's deflection: beyond it the output goes to 0 V.
 ARM_LIMIT_RAD = 30.0 * RAD_PER_DEG
@@ -91,8 +83,11 @@ linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
-class RotaryFlexibleJointConfig(base.LabConfig):
+class RotaryFlexibleJointConfig(RotaryTrackingConfig):
     """Options of the joint lab run (keyword-only; unknown names are errors).
+
+    Besides the square-wave, band, estimator and validation options of
+    :class:`~flexlab.labs.rotary_lab.RotaryTrackingConfig`:
 
     Attributes
     ----------
@@ -105,21 +100,13 @@ class RotaryFlexibleJointConfig(base.LabConfig):
         swings the arm to 16 deg at the workbook's 2000 deg/s edges (a named deviation;
         see :mod:`flexlab.labs.rotary_designs`).  The workbook's poles are still designed,
         simulated and run as ``workbook_design``.
-    amplitude_deg, frequency_Hz : float
-        The square-wave setpoint (+-20 deg, 0.33 Hz, sec. 3.4.2).
-    slew_per_s : float or None
-        The rate limiter's slew on the unit wave (seed 003's 100 /s: 2000 deg/s at
-        20 deg); ``None`` for a plain square wave.
-    rate_limit_deg_s : float or None
-        A rate limit on the output instead (deg/s; flexlab 0.1.0 used 286.5).
-    tracking_duration_s : float
-        Length of each closed-loop run (10 s: the simulation keeps "the last 10
-        seconds", sec. 3.4.2).
+    amplitude_deg : float
+        The square wave's amplitude (+-20 deg at 0.33 Hz, sec. 3.4.2; seed 003's slew of
+        100 /s makes 2000 deg/s edges; the 10 s runs are "the last 10 seconds" the
+        simulation keeps, sec. 3.4.2).
     settling_band : float
-        Settling band as a fraction (0.04 = 4 %, sec. 3.1).
-    band_rule : {"level", "step"}
-        The band as a fraction of the steady-state level (sec. 3.1: "20 +- 0.8
-        degrees") or of the step size (flexlab 0.1.0).
+        Settling band as a fraction (0.04 = 4 %, sec. 3.1: "20 +- 0.8 degrees" with the
+        default band rule, the steady-state level).
     estimator : {"kalman", "high-gain-observer", "filtered-derivative"}
         The state estimate of the simulation and rig stages (the Kalman filter of the
         identified model is a named deviation); the other two run beside it.
@@ -132,22 +119,14 @@ class RotaryFlexibleJointConfig(base.LabConfig):
         The PD loop that makes the servo track the sweep.  It is stiff so that the
         servo barely yields to the arm: the spectrum's peak then sits at the
         joint's frequency with the servo held (see docs/labs/rotary-flexible-joint.md).
-    validation_step_V, validation_pulse_V : float
-        Inputs of the model validation.
     """
 
+    amplitude_deg: float = 20.0
+    settling_band: float = 0.04
     poles: tuple[complex, ...] | None = None
     zeta: float = 0.75
     wn: float = 14.0
     extra_poles: tuple[float, ...] = (-30.0, -40.0)
-    amplitude_deg: float = 20.0
-    frequency_Hz: float = 0.33
-    slew_per_s: float | None = 100.0
-    rate_limit_deg_s: float | None = None
-    tracking_duration_s: float = 10.0
-    settling_band: float = 0.04
-    band_rule: str = "level"
-    estimator: str = "kalman"
     observer_cutoff_rad_s: tuple[float, float] = DEFAULT_OBSERVER_CUTOFFS_RAD_S
     sweep_amplitude_deg: float = 0.5
     sweep_start_Hz: float = 1.0
@@ -155,8 +134,6 @@ class RotaryFlexibleJointConfig(base.LabConfig):
     sweep_duration_s: float = 15.0
     sweep_kp_V_per_rad: float = 300.0
     sweep_kd_Vs_per_rad: float = 4.0
-    validation_step_V: float = 1.0
-    validation_pulse_V: float = 3.0
 
     def desired_poles(self) -> list[complex]:
         """The poles to place."""
@@ -165,17 +142,8 @@ class RotaryFlexibleJointConfig(base.LabConfig):
         return desired_poles(zeta=self.zeta, wn=self.wn, extra=self.extra_poles)
 
     def tracking_setup(self) -> TrackingSetup:
-        """The square-wave tracking experiment with the lab's specs and limits."""
-        rate = None if self.rate_limit_deg_s is None else self.rate_limit_deg_s * RAD_PER_DEG
-        wave = workbook_square_wave(self.amplitude_deg * RAD_PER_DEG,
-                                    frequency_Hz=self.frequency_Hz, slew_per_s=self.slew_per_s,
-                                    rate_limit_per_s=rate)
-        return TrackingSetup(setpoint=wave, duration_s=self.tracking_duration_s,
-                             settling_band=self.settling_band, specs=SPECS,
-                             limits=SafetyLimits({"alpha": ARM_LIMIT_RAD}),
-                             position=angle("theta", "servo angle θ"),
-                             deflection=angle("alpha", "arm deflection α"),
-                             band_rule=self.band_rule)
+        """The square-wave tracking experiment with the joint's specs and arm limit."""
+        return self.square_wave_setup(SPECS, ARM_LIMIT_RAD, "arm deflection α")
 
 
 #: The name the lab's configuration had in flexlab 0.1.0.
@@ -347,17 +315,9 @@ class VelocityComparison:
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
-    """A few lines for the terminal after a run."""
-    r = results
-    ident = r["identification"]
-    line = (f"identified Ks = {ident['stiffness_Nm_per_rad']:.4f} N*m/rad "
-            f"(wn = {ident['natural_frequency_rad_s']:.3f} rad/s from the sweep's spectrum)")
-    if "Ks" in r["rig"].get("true_parameters", {}):
-        line += f"; the twin's true Ks = {r['rig']['true_parameters']['Ks']:.4f}"
-    lines = [line, f"K = [{', '.join(f'{v:.4g}' for v in r['design']['K'])}] (poles placed)"]
-    lines += [stage_line(stage, r[stage], ("|alpha|max", "max_abs_deflection_deg", "deg", 3))
-              for stage in ("simulation", "full_state", "partial_state")]
-    return lines
+    """A few lines for the terminal after a run (the stiffness from the sweep's spectrum)."""
+    return rotary_summary_lines(results, identified_from=" from the sweep's spectrum",
+                                gain_note=" (poles placed)")
 
 
 def _sweep(rig: Rig, config: RotaryFlexibleJointConfig, base_params: ParameterSet,
@@ -388,31 +348,14 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
             progress: Callable[[str], None] | None = None,
             bench: LabBench | None = None) -> LabResult:
-    """Do the whole lab and return the results.
+    """Do the whole lab (the stages of the module doc) and return its result.
 
-    Parameters
-    ----------
-    config : RotaryFlexibleJointConfig, optional
-        Options (seed, overrides, poles, setpoint, sweep).
-    rig_factory : callable, optional
-        Returns the rig to use (default: the virtual twin seeded with ``config.seed``).
-    progress : callable, optional
-        Called with a short message before each stage.
-    bench : LabBench, optional
-        The person asked before each stage on the rig and where each stage goes as it
-        ends (:class:`flexlab.bench.session.LabBench`; default: nobody, nowhere).
-
-    Returns
-    -------
-    LabResult
+    ``config`` holds the seed, overrides, poles, setpoint and sweep; the other options
+    are :func:`flexlab.labs.lab_module.start_run`'s.
     """
-    config = config or RotaryFlexibleJointConfig()
-    check_config(config)
-    say = progress or (lambda msg: None)
-    bench = bench if bench is not None else LabBench()
-    rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
+    config, say, bench, rig, base_params = start_run(
+        LAB, config, rig_factory=rig_factory, progress=progress, bench=bench)
     dt = rig.sample_time_s
-    base_params = LAB.parameters(config.overrides)
     runs: dict[str, Run] = {}
     limits = SafetyLimits({"alpha": ARM_LIMIT_RAD})
 
@@ -510,80 +453,10 @@ def run_lab(*, config: RotaryFlexibleJointConfig | None = None,
                              **{name: st.to_dict() for name, st in wb_stages.items()}}})
 
 
-def plant_family(params: Mapping[str, float]) -> tuple[tuple[str, dict[str, float]], ...]:
-    """The uncertainty band's plants: ``Ks`` +-20 % and the twin's friction as ``Beq``.
-
-    ``Beq`` 0.007 is the twin's largest viscous friction; 0.027 adds its largest
-    load-gear Coulomb torque (0.02 N*m) counted as viscous friction at 1 rad/s.
-    """
-    ks, beq = float(params["Ks"]), float(params["Beq"])
-    return (("Ks -20 %", {"Ks": 0.8 * ks}), ("Ks +20 %", {"Ks": 1.2 * ks}),
-            (f"Beq {max(beq, 0.007):g}", {"Beq": max(beq, 0.007)}),
-            (f"Beq {max(beq, 0.027):g}", {"Beq": max(beq, 0.027)}))
-
-
-def design_space():
-    """Pole placement as knobs: zeta, wn and the two extra poles, starting at workbook 001
-    sec. 3.1's, and the state estimate (the workbook's high-gain observers, filtered
-    derivatives, or the Kalman filter of the model)."""
-    from flexlab.labs.design_space import Choice, DesignSpace, Knob, state_feedback_design
-
-    def design(params, values, *, gain=None):
-        config = RotaryFlexibleJointConfig(zeta=values["zeta"], wn=values["wn"],
-                                           extra_poles=(values["p3"], values["p4"]))
-        model = linear_model(params)
-        if gain is None:
-            check_config(config)
-            made = place(model, poles=config.desired_poles())
-            rule = (f"poles placed: zeta {values['zeta']:g}, wn {values['wn']:g} rad/s, extra "
-                    f"{values['p3']:g}, {values['p4']:g}")
-        else:
-            made = state_feedback_design(model, gain)
-            rule = made.rule
-        cut = tuple(float(c) for c in config.observer_cutoff_rad_s)
-        estimator = values["estimator"]
-        k = made.gain
-
-        def factory(setpoint, dt, vmax, integral):
-            return controller(k, setpoint, sample_time_s=dt, cutoff_rad_s=cut,
-                              estimator=estimator, model=model, max_voltage_V=vmax)
-
-        return LabDesign(LAB.id, params, model, made, factory, rule=rule,
-                         reference_states=("theta",), control_law=CONTROL_LAW,
-                         controller={"positions": POSITIONS, "velocity": values["estimator"],
-                                     "cutoff_rad_s": cut, "zero_at_start": ()})
-
-    from flexlab.labs import rotary_designs as rd
-
-    start = RotaryFlexibleJointConfig()
-    p3, p4 = rd.WORKBOOK_JOINT_EXTRA_POLES
-    knobs = (Knob("zeta", "ζ (dominant pair)", rd.WORKBOOK_JOINT_ZETA, 0.05, 0.99,
-                  group="poles", help="damping ratio of the dominant pair"),
-             Knob("wn", "ωn (dominant pair)", rd.WORKBOOK_JOINT_WN, 2.0, 80.0, unit="rad/s",
-                  group="poles", help="natural frequency of the dominant pair"),
-             Knob("p3", "third pole", p3, -200.0, -1.0, unit="rad/s",
-                  group="poles", help="a real pole left of the dominant pair"),
-             Knob("p4", "fourth pole", p4, -200.0, -1.0, unit="rad/s",
-                  group="poles", help="a real pole left of the dominant pair"))
-    return DesignSpace(
-        "pole placement", knobs, design,
-        choices=(Choice("estimator", "state estimate", ESTIMATORS, "high-gain-observer",
-                        help="how the controller estimates the state (the workbook's is the "
-                             "high-gain observer)"),),
-        presets={"workbook (001 sec. 3.1)": {"zeta": 0.6, "wn": 20.0, "p3": -30.0, "p4": -40.0},
-                 "flexlab's default": {"zeta": start.zeta, "wn": start.wn,
-                                       "p3": start.extra_poles[0], "p4": start.extra_poles[1]}},
-        plant_family=plant_family,
-        notes=("workbook 001 sec. 3.1: zeta 0.6, wn 20 rad/s, extra poles -30 and -40",
-               "flexlab's default: zeta 0.75, wn 14 rad/s (the workbook's poles ask about "
-               "12.5 V at its 2000 deg/s edges)"))
-
-
-def workbook_settings(config):
-    """The run's settings beside workbook 001's (:mod:`flexlab.labs.settings`)."""
-    from flexlab.labs.settings import joint_settings
-
-    return joint_settings(config)
+def design_space() -> DesignSpace:
+    """Pole placement as the studio's knobs (:mod:`flexlab.labs.joint_design_space`)."""
+    return joint_design_space(LAB, control_law=CONTROL_LAW, positions=POSITIONS,
+                              estimators=ESTIMATORS)
 
 
 def _build_report(result: LabResult, **options):
@@ -595,18 +468,11 @@ def _build_report(result: LabResult, **options):
 
 def rehydrate(results, runs) -> LabResult:
     """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.joint`)."""
-    from flexlab.labs.rehydrate import joint
-
-    return joint(LAB, results, runs)
+    return rehydrate_joint(LAB, results, runs)
 
 
-LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleJointConfig,
-          design_method="pole placement", nominal_parameters=nominal_parameters,
-          linear_model=linear_model, oscillating_body=oscillating_body,
-          make_virtual_rig=make_virtual_rig, real_rig_factory=real_rig_factory,
-          procedure=run_lab, check_config=check_config, summary_lines=summary_lines,
-          build_report=_build_report, default_design=default_design,
-          reference_states=("theta",), runtime_controller=runtime_controller,
-          draw_twin_parameters=draw_twin_parameters, frequency_analysis=True,
-          design_space=design_space, tuning_problem=tuning_problem,
-          workbook_settings=workbook_settings, rehydrate=rehydrate)
+LAB = lab_of_module(info_of(__name__), globals(), config_type=RotaryFlexibleJointConfig,
+                    design_method="pole placement", procedure=run_lab,
+                    build_report=_build_report, reference_states=("theta",),
+                    frequency_analysis=True, tuning_problem=tuning_problem,
+                    workbook_settings=joint_settings)

@@ -22,45 +22,36 @@ from typing import Any
 
 import numpy as np
 
-from flexlab.analysis.specs import Spec
 from flexlab.bench import steps
 from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop, StateFeedback
 from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation
-from flexlab.labs import base
-from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.design_space import DesignSpace
+from flexlab.labs.lab_module import lab_of_module, start_run
+from flexlab.labs.link_design_space import design_space as link_design_space
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
+from flexlab.labs.rehydrate import link as rehydrate_link
 from flexlab.labs.rotary_designs import check_estimation
+from flexlab.labs.rotary_lab import RotaryTrackingConfig, rotary_specs, rotary_summary_lines
+from flexlab.labs.settings import link_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
 from flexlab.params.catalog import FLEXGAGE_BEAM, rotary_flexible_link_nominal
 from flexlab.params.core import ParameterSet
 from flexlab.plants import rotary_flexible_link as plant
-from flexlab.report.text import stage_line
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
-from flexlab.signals import workbook_square_wave
-from flexlab.tracking import (
-    TrackingSetup,
-    TrackingStage,
-    angle,
-    run_tracking,
-    voltage_ripple_rms,
-)
+from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, voltage_ripple_rms
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 000, sec. 3.1.
-SPECS = (
-    Spec("settling_time", "Servo angle settling time", "settling_time_s", 0.5, "s"),
-    Spec("overshoot", "Servo angle percent overshoot", "overshoot_percent", 7.5, "%"),
-    Spec("deflection", "Maximum link deflection", "max_abs_deflection_deg", 10.0, "deg"),
-    Spec("voltage", "Maximum motor voltage", "max_abs_voltage_V", 10.0, "V"),
-)
+SPECS = rotary_specs(overshoot_percent=7.5, body="link", max_deflection_deg=10.0)
 
 #: Software limit on the link deflection: beyond it the output goes to 0 V and the run stops.
 LINK_LIMIT_RAD = 25.0 * RAD_PER_DEG
@@ -98,8 +89,13 @@ linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
-class RotaryFlexibleLinkConfig(base.LabConfig):
+class RotaryFlexibleLinkConfig(RotaryTrackingConfig):
     """Options of the link lab run (keyword-only; unknown names are errors).
+
+    The square wave is workbook 000 sec. 3.4.1's (+-30 deg, 0.33 Hz) with seed 003 part
+    C's slew (100 and -100 per second, i.e. 3000 deg/s at 30 deg) and 10 s runs; the band
+    is 2 % of the commanded level (+-0.6 deg; of the step, flexlab 0.1.0's, +-1.2 deg).
+    Besides those options of :class:`~flexlab.labs.rotary_lab.RotaryTrackingConfig`:
 
     Attributes
     ----------
@@ -108,22 +104,6 @@ class RotaryFlexibleLinkConfig(base.LabConfig):
         the identified model (:func:`flexlab.design.tune.tune`, robust criterion,
         :data:`TUNING_MARGIN` inside each limit), as a student tunes in simulation
         before going to the rig.
-    amplitude_deg, frequency_Hz : float
-        The square-wave setpoint (workbook 000 sec. 3.4.1: +-30 deg, 0.33 Hz).
-    slew_per_s : float or None
-        The rate limiter's slew on the unit wave, before the amplitude gain (seed 003
-        part C: 100 and -100 per second, i.e. 3000 deg/s at 30 deg); ``None`` for a plain
-        square wave.
-    rate_limit_deg_s : float or None
-        A rate limit stated on the output instead (deg/s; flexlab 0.1.0 used 286.5);
-        given, it replaces ``slew_per_s``.
-    tracking_duration_s : float
-        Length of each closed-loop run (seed 003 part C: 10 s).
-    settling_band : float
-        Settling band as a fraction (0.02 = 2 %).
-    band_rule : {"level", "step"}
-        What the band is a fraction of: the commanded level (the workbooks', 2 % of 30 deg
-        = +-0.6 deg) or the step size (flexlab 0.1.0's, +-1.2 deg).
     estimator : {"kalman", "filtered-derivative"}
         The state estimate of every closed-loop stage: the steady-state Kalman filter of
         the identified model (:data:`flexlab.labs.rotary_designs.LINK_KALMAN`; a named
@@ -139,38 +119,17 @@ class RotaryFlexibleLinkConfig(base.LabConfig):
         amplified, and a wide-band alpha_dot feeds it back until it goes unstable.
     free_oscillation_s : float
         Length of the free-oscillation record (the workbook records 5 s).
-    validation_step_V, validation_pulse_V : float
-        Inputs of the model validation.
     """
 
     q: tuple[float, float, float, float] | None = None
     r: float | None = None
-    amplitude_deg: float = 30.0
-    frequency_Hz: float = 0.33
-    slew_per_s: float | None = 100.0
-    rate_limit_deg_s: float | None = None
-    tracking_duration_s: float = 10.0
-    settling_band: float = 0.02
-    band_rule: str = "level"
-    estimator: str = "kalman"
     rig_tuning: bool = True
     derivative_cutoff_rad_s: tuple[float, float] = DEFAULT_DERIVATIVE_CUTOFFS_RAD_S
     free_oscillation_s: float = 5.0
-    validation_step_V: float = 1.0
-    validation_pulse_V: float = 3.0
 
     def tracking_setup(self) -> TrackingSetup:
-        """The square-wave tracking experiment with the lab's specs and limits."""
-        rate = None if self.rate_limit_deg_s is None else self.rate_limit_deg_s * RAD_PER_DEG
-        wave = workbook_square_wave(self.amplitude_deg * RAD_PER_DEG,
-                                    frequency_Hz=self.frequency_Hz, slew_per_s=self.slew_per_s,
-                                    rate_limit_per_s=rate)
-        return TrackingSetup(setpoint=wave, duration_s=self.tracking_duration_s,
-                             settling_band=self.settling_band, specs=SPECS,
-                             limits=SafetyLimits({"alpha": LINK_LIMIT_RAD}),
-                             position=angle("theta", "servo angle θ"),
-                             deflection=angle("alpha", "link deflection α"),
-                             band_rule=self.band_rule)
+        """The square-wave tracking experiment with the link's specs and deflection limit."""
+        return self.square_wave_setup(SPECS, LINK_LIMIT_RAD, "link deflection α")
 
 
 #: The name the lab's configuration had in flexlab 0.1.0.
@@ -315,20 +274,12 @@ def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: f
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
-    """A few lines for the terminal after a run."""
-    r = results
-    ident = r["identification"]
-    line = (f"identified Ks = {ident['stiffness_Nm_per_rad']:.4f} N*m/rad "
-            f"(wn = {ident['natural_frequency_rad_s']:.3f} rad/s)")
-    if "Ks" in r["rig"].get("true_parameters", {}):
-        line += f"; the twin's true Ks = {r['rig']['true_parameters']['Ks']:.4f}"
-    lines = [line, f"K = [{', '.join(f'{v:.4g}' for v in r['design']['K'])}]"]
-    lines += [stage_line(stage, r[stage], ("|alpha|max", "max_abs_deflection_deg", "deg", 3))
-              for stage in ("simulation", "full_state", "partial_state")]
-    if "modes" in r and "frequency_analysis" in r:  # the vibration analysis of lab 003
+    """A few lines for the terminal after a run (and lab 003's vibration analysis)."""
+    lines = rotary_summary_lines(results, identified_from="")
+    if "modes" in results and "frequency_analysis" in results:
         from flexlab.labs.link_vibration_results import summary_lines as vibration_lines
 
-        lines += vibration_lines(r)
+        lines += vibration_lines(results)
     return lines
 
 
@@ -400,31 +351,13 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
             rig_factory: Callable[[], Rig] | None = None,
             progress: Callable[[str], None] | None = None,
             bench: LabBench | None = None) -> LabResult:
-    """Do the whole lab and return the results.
-
-    Parameters
-    ----------
-    config : RotaryFlexibleLinkConfig, optional
-        Options (seed, overrides, weights, setpoint).
-    rig_factory : callable, optional
-        Returns the rig to use (default: the virtual twin seeded with ``config.seed``).
-    progress : callable, optional
-        Called with a short message before each stage.
-    bench : LabBench, optional
-        The person asked before each stage on the rig and where each stage goes as it
-        ends (:class:`flexlab.bench.session.LabBench`; default: nobody, nowhere).
-
-    Returns
-    -------
-    LabResult
+    """Do the whole lab and return the results: the stages of the module doc, with the
+    options of ``config`` (seed, overrides, weights, setpoint), on the rig of
+    ``rig_factory`` (see :func:`flexlab.labs.lab_module.start_run` for the defaults).
     """
-    config = config or RotaryFlexibleLinkConfig()
-    check_config(config)
-    say = progress or (lambda msg: None)
-    bench = bench if bench is not None else LabBench()
-    rig = rig_factory() if rig_factory else make_virtual_rig(config.seed)
+    config, say, bench, rig, base_params = start_run(
+        LAB, config, rig_factory=rig_factory, progress=progress, bench=bench)
     dt = rig.sample_time_s
-    base = LAB.parameters(config.overrides)
     limits = SafetyLimits({"alpha": LINK_LIMIT_RAD})
     runs: dict[str, Run] = {}
 
@@ -436,10 +369,11 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
                      step=steps.link_free_oscillation("tip"), experiment="free_oscillation",
                      limits=limits)
     runs["free_oscillation"] = free
-    ident = identify_free_oscillation(free.time, free["alpha"], inertia=base.Jl)
+    ident = identify_free_oscillation(free.time, free["alpha"], inertia=base_params.Jl)
     user_ks = "Ks" in config.overrides
-    params = base if user_ks else base.replace(
-        Ks=ident.stiffness, source="identified from the free oscillation", name=base.name)
+    params = base_params if user_ks else base_params.replace(
+        Ks=ident.stiffness, source="identified from the free oscillation",
+        name=base_params.name)
 
     # 2. model
     say("model: Lagrangian, linearized, voltage input")
@@ -537,7 +471,7 @@ def run_lab(*, config: RotaryFlexibleLinkConfig | None = None,
                           max_voltage_V=rig.max_voltage_V)
 
     vibration = run_vibration(rig=rig, model=model, design=design.design, stages=stages,
-                              inertia=base.Jl, make_controller=replay, lab=LAB.id,
+                              inertia=base_params.Jl, make_controller=replay, lab=LAB.id,
                               free_oscillation_s=config.free_oscillation_s,
                               limit_rad=LINK_LIMIT_RAD, say=say, bench=bench)
     runs.update(vibration.runs)
@@ -567,70 +501,13 @@ def _estimation_part(config: RotaryFlexibleLinkConfig, model: LinearModel, dt: f
             key: compared.to_dict()}
 
 
-#: Bryson's maxima of lab 003 Part B (inside its suggested ranges: 0.05-0.1 rad, ~0.1 rad,
-#: ~1 rad/s, 0.4-0.6 rad/s, 0.8-1.2 V).
-BRYSON_MAXIMA = {"theta": 0.1, "alpha": 0.1, "theta_dot": 1.0, "alpha_dot": 0.5, "Vm": 1.0}
-
-
-def design_space():
-    """The LQR as knobs: q1..q4 and R, starting at workbook 000's ``Q = I, R = 1``.
-
-    The controller is the lab's (filtered derivatives, the gauge zeroed at the start);
-    the band's plants are :func:`tuning_family` with ``Ks`` +-20 % (the twin's spread).
-    """
-    from flexlab.design.bryson import bryson_weights
-    from flexlab.labs.design_space import DesignSpace, Knob, state_feedback_design
-
-    def design(params, values, *, gain=None):
-        model = linear_model(params)
-        q = [values[f"q{i}"] for i in range(1, 5)]
-        if gain is None:
-            Q, R = diagonal_weights(q, values["r"], 4)
-            made = lqr(model, Q=Q, R=R)
-            rule = f"LQR, Q = diag({', '.join(f'{v:g}' for v in q)}), R = {values['r']:g}"
-        else:
-            made = state_feedback_design(model, gain)
-            rule = made.rule
-        cut = tuple(float(c) for c in DEFAULT_DERIVATIVE_CUTOFFS_RAD_S)
-        k = made.gain
-
-        def factory(setpoint, dt, vmax, integral):
-            return controller(k, setpoint, sample_time_s=dt, derivative_cutoff_rad_s=cut)
-
-        return LabDesign(LAB.id, params, model, made, factory, rule=rule,
-                         reference_states=("theta",), control_law=CONTROL_LAW,
-                         controller={"positions": POSITIONS, "velocity": "filtered derivative",
-                                     "cutoff_rad_s": cut, "zero_at_start": ZERO_AT_START})
-
-    states = ("θ", "α", "θ̇", "α̇")
-    knobs = tuple(Knob(f"q{i}", f"q{i} ({s})", 1.0, 1e-2, 1e5, scale="log", group="Q",
-                       help=f"weight on {s} in the cost")
-                  for i, s in enumerate(states, start=1))
-    knobs += (Knob("r", "R (Vm)", 1.0, 1e-3, 1e3, scale="log", group="R",
-                   help="weight on the motor voltage in the cost"),)
-    bryson = bryson_weights(BRYSON_MAXIMA, states=("theta", "alpha", "theta_dot", "alpha_dot"),
-                            inputs=("Vm",))
-    presets = {
-        "workbook start (000: Q = I, R = 1)": {"q1": 1.0, "q2": 1.0, "q3": 1.0, "q4": 1.0,
-                                               "r": 1.0},
-        "Bryson (lab 003 Part B)": {**{f"q{i}": v for i, v in enumerate(bryson.q, start=1)},
-                                    "r": bryson.r},
-        "reference weights (the tuner's base)": {
-            **{f"q{i}": v for i, v in enumerate(DEFAULT_Q, start=1)}, "r": DEFAULT_R},
-    }
-    return DesignSpace(
-        "LQR", knobs, design, presets=presets,
-        plant_family=lambda params: tuning_family(params, ks_spread=0.2),
-        bryson_maxima=BRYSON_MAXIMA,
-        notes=("workbook 000 sec. 3.4.1 starts the LQR at Q = diag(1, 1, 1, 1), R = 1",
-               "Bryson's maxima: lab 003 Part B's suggested ranges"))
-
-
-def workbook_settings(config: RotaryFlexibleLinkConfig):
-    """The run's settings beside workbooks 000 and 003's (:mod:`flexlab.labs.settings`)."""
-    from flexlab.labs.settings import link_settings
-
-    return link_settings(config)
+def design_space() -> DesignSpace:
+    """The LQR as the studio's knobs (:mod:`flexlab.labs.link_design_space`); the band's
+    plants are :func:`tuning_family` with ``Ks`` +-20 % (the twin's spread)."""
+    return link_design_space(LAB, control_law=CONTROL_LAW, positions=POSITIONS,
+                             zero_at_start=ZERO_AT_START, reference_q=DEFAULT_Q,
+                             reference_r=DEFAULT_R,
+                             plant_family=functools.partial(tuning_family, ks_spread=0.2))
 
 
 def _build_report(result: LabResult, **options):
@@ -642,18 +519,10 @@ def _build_report(result: LabResult, **options):
 
 def rehydrate(results, runs) -> LabResult:
     """A finished run's result again from its folder (:func:`flexlab.labs.rehydrate.link`)."""
-    from flexlab.labs.rehydrate import link
-
-    return link(LAB, results, runs)
+    return rehydrate_link(LAB, results, runs)
 
 
-LAB = Lab(**info_of(__name__), config_type=RotaryFlexibleLinkConfig, design_method="LQR",
-          nominal_parameters=nominal_parameters, linear_model=linear_model,
-          oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
-          real_rig_factory=real_rig_factory, procedure=run_lab, check_config=check_config,
-          summary_lines=summary_lines, build_report=_build_report,
-          default_design=default_design, reference_states=("theta",),
-          runtime_controller=runtime_controller, draw_twin_parameters=draw_twin_parameters,
-          tuning_problem=tuning_problem, beam_parameters=lambda: FLEXGAGE_BEAM,
-          frequency_analysis=True, design_space=design_space,
-          workbook_settings=workbook_settings, rehydrate=rehydrate)
+LAB = lab_of_module(info_of(__name__), globals(), config_type=RotaryFlexibleLinkConfig,
+                    design_method="LQR", procedure=run_lab, build_report=_build_report,
+                    reference_states=("theta",), beam_parameters=lambda: FLEXGAGE_BEAM,
+                    frequency_analysis=True, workbook_settings=link_settings)

@@ -1,0 +1,93 @@
+"""What every lab module does the same way: its :class:`~flexlab.labs.base.Lab` made from
+the hooks it defines, and the first steps of its procedure.
+
+* :func:`lab_of_module` -- a lab module's ``LAB`` from the functions it names after the
+  contract's fields;
+* :func:`start_run` -- the options checked, the rig made, the nominal parameters with the
+  user's overrides (:class:`RunStart`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple
+
+from flexlab.bench.session import LabBench
+from flexlab.labs.base import Lab, LabConfig
+from flexlab.params.core import ParameterSet
+from flexlab.rigs.base import Rig
+
+__all__ = ["RunStart", "lab_of_module", "start_run"]
+
+
+def lab_of_module(identity: Mapping[str, str], hooks: Mapping[str, Any],
+                  **fields: Any) -> Lab:
+    """The :class:`Lab` of a lab module whose hooks are named after the contract's fields.
+
+    Parameters
+    ----------
+    identity : mapping
+        ``id``, ``title``, ``plant`` and ``workbook``
+        (:func:`flexlab.labs.registry.info_of`).
+    hooks : mapping
+        The lab module's namespace (its ``globals()``): every :class:`Lab` field not in
+        ``fields`` is taken from the name it has there (``linear_model``,
+        ``check_config``, ``design_space`` ...), when the module defines it.
+    **fields
+        The fields the module does not define under their own names (``config_type``,
+        ``design_method``, ``procedure``, ``reference_states``, the hooks it imports ...).
+
+    Returns
+    -------
+    Lab
+    """
+    named = {f.name: hooks[f.name] for f in dataclasses.fields(Lab)
+             if f.name not in fields and f.name not in identity and f.name in hooks}
+    return Lab(**identity, **named, **fields)
+
+
+class RunStart(NamedTuple):
+    """What a lab procedure starts from (:func:`start_run`), in the order it unpacks.
+
+    Attributes
+    ----------
+    config : LabConfig
+        The checked options.
+    say : callable
+        Called with a short message before each stage.
+    bench : LabBench
+        The person and the disk (:class:`flexlab.bench.session.LabBench`).
+    rig : Rig
+        The rig the procedure runs on.
+    parameters : ParameterSet
+        The nominal parameters with the user's overrides.
+    """
+
+    config: Any
+    say: Callable[[str], None]
+    bench: LabBench
+    rig: Rig
+    parameters: ParameterSet
+
+
+def start_run(lab: Lab, config: LabConfig | None = None, *,
+              rig_factory: Callable[[], Rig] | None = None,
+              progress: Callable[[str], None] | None = None,
+              bench: LabBench | None = None) -> RunStart:
+    """The first steps of every lab's procedure (:attr:`Lab.procedure`).
+
+    The options (default: the workbook's) are checked before any experiment; the rig is
+    ``rig_factory()`` or else the virtual twin of ``config.seed``; no ``progress`` says
+    nothing and no ``bench`` asks nobody and writes nowhere.
+
+    Returns
+    -------
+    RunStart
+    """
+    config = config or lab.config_type()
+    lab.check_config(config)
+    say = progress or (lambda msg: None)
+    bench = bench if bench is not None else LabBench()
+    rig = rig_factory() if rig_factory else lab.make_virtual_rig(config.seed)
+    return RunStart(config, say, bench, rig, lab.parameters(config.overrides))
