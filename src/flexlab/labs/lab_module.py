@@ -4,7 +4,8 @@ the hooks it defines, and the first steps of its procedure.
 * :func:`lab_of_module` -- a lab module's ``LAB`` from the functions it names after the
   contract's fields;
 * :func:`start_run` -- the options checked, the rig made, the nominal parameters with the
-  user's overrides (:class:`RunStart`).
+  user's overrides (:class:`RunStart`);
+* :func:`virtual_rig_factory` -- the ``make_virtual_rig`` of a twin class.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from flexlab.labs.base import Lab, LabConfig
 from flexlab.params.core import ParameterSet
 from flexlab.rigs.base import Rig
 
-__all__ = ["RunStart", "lab_of_module", "start_run"]
+__all__ = ["RunStart", "lab_of_module", "start_run", "virtual_rig_factory"]
 
 
 def lab_of_module(identity: Mapping[str, str], hooks: Mapping[str, Any],
@@ -91,3 +92,26 @@ def start_run(lab: Lab, config: LabConfig | None = None, *,
     bench = bench if bench is not None else LabBench()
     rig = rig_factory() if rig_factory else lab.make_virtual_rig(config.seed)
     return RunStart(config, say, bench, rig, lab.parameters(config.overrides))
+
+
+def virtual_rig_factory(rig_type: Callable[..., Rig]) -> Callable[..., Rig]:
+    """The contract's ``make_virtual_rig`` for a twin class that takes keyword options.
+
+    Parameters
+    ----------
+    rig_type : type
+        The twin (``rig_type(seed=, sample_time_s=, true_parameters=)``).
+
+    Returns
+    -------
+    callable
+        ``(seed, sample_time_s=1e-3, *, true_parameters=None) -> Rig``: the twin's unit
+        drawn from ``seed``, or the one of ``true_parameters``.
+    """
+
+    def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *,
+                         true_parameters: Any = None) -> Rig:
+        return rig_type(seed=seed, sample_time_s=sample_time_s, true_parameters=true_parameters)
+
+    make_virtual_rig.__doc__ = f"The virtual twin {rig_type.__name__} of the unit of ``seed``."
+    return make_virtual_rig

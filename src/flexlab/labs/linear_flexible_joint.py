@@ -40,19 +40,22 @@ from flexlab.labs import base
 from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.cart_design_space import design_space as cart_design_space
 from flexlab.labs.design_space import DesignSpace
-from flexlab.labs.lab_module import lab_of_module, start_run
+from flexlab.labs.lab_module import lab_of_module, start_run, virtual_rig_factory
 from flexlab.labs.linear_flexible_joint_tuning import tuning_problem
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.rehydrate import cart as rehydrate_cart
 from flexlab.labs.settings import cart_settings
 from flexlab.params.core import ParameterSet
-from flexlab.params.ip02 import IP02_IO, linear_flexible_joint_nominal
+from flexlab.params.ip02 import IP02_IO
+from flexlab.params.ip02 import linear_flexible_joint_nominal as nominal_parameters
 from flexlab.plants import linear_flexible_joint as plant
+from flexlab.plants.linear_flexible_joint import linear_model
 from flexlab.report.text import fixed, stage_line
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
+from flexlab.rigs.virtual_linear import LinearTwinParameters, VirtualLinearFlexibleJointRig
 from flexlab.runs import Run
 from flexlab.signals import SquareWave, workbook_square_wave
 from flexlab.tracking import TrackingSetup, TrackingStage, length, run_tracking
@@ -94,20 +97,6 @@ LQR_LAW = "u = K (x_ref - x), x_ref = [x_d, x_d, 0, 0]"
 #: The states the load cart's setpoint enters: x_ref = [x_d, x_d, 0, 0].
 REFERENCE_STATES = ("x_c", "x_2")
 LQI_LAW = "u = K (x_ref - x) + Ki integral(x_d - x_2) dt"
-
-
-#: The lab's nominal design parameters (IP02 catalog + assumed LFJC-E values).
-nominal_parameters = linear_flexible_joint_nominal
-
-
-def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
-    """The load cart oscillates in the free response: its lumped mass ``Mc2``."""
-    return OscillatingBody(params["Mc2"], "translational",
-                           f"Mc2 of the load cart ({params['Mc2']:.6g} kg)")
-
-
-#: Voltage-input model of the two carts.
-linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -271,19 +260,9 @@ def check_config(config: LinearFlexibleJointConfig) -> None:
 real_rig_factory = quanser_rig_factory(info_of(__name__)["id"])
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
-    """The virtual twin of the IP02 + LFJC-E (its unit drawn from ``seed``)."""
-    from flexlab.rigs.virtual_linear import VirtualLinearFlexibleJointRig
-
-    return VirtualLinearFlexibleJointRig(seed=seed, sample_time_s=sample_time_s,
-                                         true_parameters=true_parameters)
-
-
-def draw_twin_parameters(seed: int):
-    """The true parameters of the twin unit of ``seed``."""
-    from flexlab.rigs.virtual_linear import LinearTwinParameters
-
-    return LinearTwinParameters.draw(seed)
+#: The virtual twin of the IP02 + LFJC-E, and the true parameters of its units.
+make_virtual_rig = virtual_rig_factory(VirtualLinearFlexibleJointRig)
+draw_twin_parameters = LinearTwinParameters.draw
 
 
 def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
@@ -452,6 +431,12 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
                      f"{fixed(d['residual_error_mm'], 4)} mm, |Vm|max "
                      f"{fixed(d['max_abs_voltage_V'])} V")
     return lines
+
+
+def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
+    """The load cart oscillates in the free response: its lumped mass ``Mc2``."""
+    return OscillatingBody(params["Mc2"], "translational",
+                           f"Mc2 of the load cart ({params['Mc2']:.6g} kg)")
 
 
 def _identify(rig: Rig, config: LinearFlexibleJointConfig, base_params: ParameterSet,

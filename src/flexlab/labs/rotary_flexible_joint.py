@@ -33,7 +33,7 @@ from flexlab.identify.sweep import identify_sweep
 from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.design_space import DesignSpace
 from flexlab.labs.joint_design_space import design_space as joint_design_space
-from flexlab.labs.lab_module import lab_of_module, start_run
+from flexlab.labs.lab_module import lab_of_module, start_run, virtual_rig_factory
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.rehydrate import joint as rehydrate_joint
@@ -44,11 +44,12 @@ from flexlab.labs.settings import joint_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
 from flexlab.params.core import ParameterSet
-from flexlab.params.rotflex import rotary_flexible_joint_nominal
-from flexlab.plants import rotary_flexible_joint as plant
+from flexlab.params.rotflex import rotary_flexible_joint_nominal as nominal_parameters
+from flexlab.plants.rotary_flexible_joint import linear_model
 from flexlab.rigs.base import Rig
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
+from flexlab.rigs.virtual_joint import JointTwinParameters, VirtualFlexibleJointRig
 from flexlab.runs import Run
 from flexlab.signals import Chirp, sample_times
 from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, voltage_ripple_rms
@@ -66,20 +67,6 @@ DEFAULT_OBSERVER_CUTOFFS_RAD_S = (2 * np.pi * 50.0, 2 * np.pi * 50.0)
 
 POSITIONS = ("theta", "alpha")
 CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
-
-
-#: The lab's nominal design parameters (workbook 001 sec. 2.3.1).
-nominal_parameters = rotary_flexible_joint_nominal
-
-
-def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
-    """The arm swings in the sweep: its inertia ``Jarm`` (parallel-axis theorem)."""
-    return OscillatingBody(params["Jarm"], "rotary",
-                           f"Jarm of the ROTFLEX arm ({params['Jarm']:.6g} kg*m^2)")
-
-
-#: Voltage-input lumped model of the joint.
-linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,19 +155,9 @@ def check_config(config: RotaryFlexibleJointConfig) -> None:
 real_rig_factory = quanser_rig_factory(info_of(__name__)["id"])
 
 
-def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=None) -> Rig:
-    """The virtual twin of the rotary flexible joint (its unit drawn from ``seed``)."""
-    from flexlab.rigs.virtual_joint import VirtualFlexibleJointRig
-
-    return VirtualFlexibleJointRig(seed=seed, sample_time_s=sample_time_s,
-                                   true_parameters=true_parameters)
-
-
-def draw_twin_parameters(seed: int):
-    """The true parameters of the twin unit of ``seed``."""
-    from flexlab.rigs.virtual_joint import JointTwinParameters
-
-    return JointTwinParameters.draw(seed)
+#: The virtual twin of the rotary flexible joint, and the true parameters of its units.
+make_virtual_rig = virtual_rig_factory(VirtualFlexibleJointRig)
+draw_twin_parameters = JointTwinParameters.draw
 
 
 class SweepTracker:
@@ -318,6 +295,12 @@ def summary_lines(results: Mapping[str, Any]) -> list[str]:
     """A few lines for the terminal after a run (the stiffness from the sweep's spectrum)."""
     return rotary_summary_lines(results, identified_from=" from the sweep's spectrum",
                                 gain_note=" (poles placed)")
+
+
+def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
+    """The arm swings in the sweep: its inertia ``Jarm`` (parallel-axis theorem)."""
+    return OscillatingBody(params["Jarm"], "rotary",
+                           f"Jarm of the ROTFLEX arm ({params['Jarm']:.6g} kg*m^2)")
 
 
 def _sweep(rig: Rig, config: RotaryFlexibleJointConfig, base_params: ParameterSet,

@@ -40,10 +40,12 @@ from flexlab.labs.rotary_lab import RotaryTrackingConfig, rotary_specs, rotary_s
 from flexlab.labs.settings import link_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
-from flexlab.params.catalog import FLEXGAGE_BEAM, rotary_flexible_link_nominal
+from flexlab.params.catalog import FLEXGAGE_BEAM
+from flexlab.params.catalog import rotary_flexible_link_nominal as nominal_parameters
 from flexlab.params.core import ParameterSet
-from flexlab.plants import rotary_flexible_link as plant
+from flexlab.plants.rotary_flexible_link import linear_model
 from flexlab.rigs.base import Rig
+from flexlab.rigs.link_parameters import TwinParameters
 from flexlab.rigs.loop import SafetyLimits
 from flexlab.rigs.model_rig import LinearModelRig
 from flexlab.runs import Run
@@ -74,18 +76,10 @@ ZERO_AT_START = ("alpha",)
 CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
 
 
-#: The lab's nominal design parameters (workbook 000 sec. 2.3.1).
-nominal_parameters = rotary_flexible_link_nominal
-
-
 def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
     """The link swings in the free-oscillation test: its inertia ``Jl``."""
     return OscillatingBody(params["Jl"], "rotary", f"Jl of the flexible link "
                            f"({params['Jl']:.6g} kg*m^2)")
-
-
-#: Voltage-input lumped model of the link.
-linear_model = plant.linear_model
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -252,11 +246,8 @@ def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=
                                   true_parameters=true_parameters)
 
 
-def draw_twin_parameters(seed: int):
-    """The true parameters of the twin unit of ``seed``."""
-    from flexlab.rigs.link_parameters import TwinParameters
-
-    return TwinParameters.draw(seed)
+#: The true parameters of the twin unit of ``seed``.
+draw_twin_parameters = TwinParameters.draw
 
 
 def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
