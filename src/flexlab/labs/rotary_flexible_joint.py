@@ -30,6 +30,7 @@ from flexlab.control.state_feedback import StateFeedback
 from flexlab.design.place import desired_poles, place
 from flexlab.errors import DesignError
 from flexlab.identify.sweep import identify_sweep
+from flexlab.labs import rotary_lab
 from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.design_space import DesignSpace
 from flexlab.labs.joint_design_space import design_space as joint_design_space
@@ -39,7 +40,6 @@ from flexlab.labs.registry import info_of
 from flexlab.labs.rehydrate import joint as rehydrate_joint
 from flexlab.labs.rotary_designs import check_estimation
 from flexlab.labs.rotary_flexible_joint_tuning import tuning_problem
-from flexlab.labs.rotary_lab import RotaryTrackingConfig, rotary_specs, rotary_summary_lines
 from flexlab.labs.settings import joint_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
@@ -56,7 +56,7 @@ from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, voltage
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 001, sec. 3.1 (4 % settling band).
-SPECS = rotary_specs(overshoot_percent=5.0, body="arm", max_deflection_deg=12.5)
+SPECS = rotary_lab.specs(overshoot_percent=5.0, body="arm", max_deflection_deg=12.5)
 
 #: Software limit on the joint's deflection: beyond it the output goes to 0 V.
 ARM_LIMIT_RAD = 30.0 * RAD_PER_DEG
@@ -70,7 +70,7 @@ CONTROL_LAW = "u = K (x_d - x), x_d = [theta_d, 0, 0, 0]"
 
 
 @dataclass(frozen=True, kw_only=True)
-class RotaryFlexibleJointConfig(RotaryTrackingConfig):
+class RotaryFlexibleJointConfig(rotary_lab.RotaryTrackingConfig):
     """Options of the joint lab run (keyword-only; unknown names are errors).
 
     Besides the square-wave, band, estimator and validation options of
@@ -127,6 +127,11 @@ class RotaryFlexibleJointConfig(RotaryTrackingConfig):
         if self.poles is not None:
             return [complex(p) for p in self.poles]
         return desired_poles(zeta=self.zeta, wn=self.wn, extra=self.extra_poles)
+
+    def estimation_options(self) -> dict[str, Any]:
+        """The estimator and the bandwidths of its velocity estimates, as
+        :func:`controller` takes them."""
+        return {**super().estimation_options(), "cutoff_rad_s": self.observer_cutoff_rad_s}
 
     def tracking_setup(self) -> TrackingSetup:
         """The square-wave tracking experiment with the joint's specs and arm limit."""
@@ -225,17 +230,9 @@ def controller(gain, setpoint, *, sample_time_s: float,
                          partial=partial, velocity_estimators=estimators)
 
 
-def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
-                       partial: bool = False, integral_gain: float = 0.0,
-                       config: RotaryFlexibleJointConfig | None = None,
-                       model: LinearModel | None = None):
-    """The lab's controller for ``gain`` with the configuration's estimator."""
-    if integral_gain:
-        raise DesignError("the rotary flexible joint's controller has no integral action")
-    config = config or RotaryFlexibleJointConfig()
-    return controller(gain, setpoint, sample_time_s=sample_time_s,
-                      cutoff_rad_s=config.observer_cutoff_rad_s, partial=partial,
-                      estimator=config.estimator, model=model, max_voltage_V=max_voltage_V)
+#: The lab contract's controller: :func:`controller` with the configuration's estimator.
+runtime_controller = rotary_lab.runtime_controller_of(controller, RotaryFlexibleJointConfig,
+                                               "rotary flexible joint")
 
 
 def default_design(params: ParameterSet) -> LabDesign:
@@ -293,7 +290,7 @@ class VelocityComparison:
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
     """A few lines for the terminal after a run (the stiffness from the sweep's spectrum)."""
-    return rotary_summary_lines(results, identified_from=" from the sweep's spectrum",
+    return rotary_lab.summary_lines(results, identified_from=" from the sweep's spectrum",
                                 gain_note=" (poles placed)")
 
 

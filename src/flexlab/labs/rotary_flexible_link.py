@@ -26,8 +26,8 @@ from flexlab.bench import steps
 from flexlab.bench.session import LabBench
 from flexlab.control.state_feedback import OpenLoop, StateFeedback
 from flexlab.design.lqr import diagonal_weights, lqr
-from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation
+from flexlab.labs import rotary_lab
 from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.design_space import DesignSpace
 from flexlab.labs.lab_module import lab_of_module, start_run
@@ -36,7 +36,6 @@ from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelP
 from flexlab.labs.registry import info_of
 from flexlab.labs.rehydrate import link as rehydrate_link
 from flexlab.labs.rotary_designs import check_estimation
-from flexlab.labs.rotary_lab import RotaryTrackingConfig, rotary_specs, rotary_summary_lines
 from flexlab.labs.settings import link_settings
 from flexlab.labs.validation import run_validation
 from flexlab.linear import LinearModel
@@ -53,7 +52,7 @@ from flexlab.tracking import TrackingSetup, TrackingStage, run_tracking, voltage
 from flexlab.units import RAD_PER_DEG
 
 #: Specifications of workbook 000, sec. 3.1.
-SPECS = rotary_specs(overshoot_percent=7.5, body="link", max_deflection_deg=10.0)
+SPECS = rotary_lab.specs(overshoot_percent=7.5, body="link", max_deflection_deg=10.0)
 
 #: Software limit on the link deflection: beyond it the output goes to 0 V and the run stops.
 LINK_LIMIT_RAD = 25.0 * RAD_PER_DEG
@@ -83,7 +82,7 @@ def oscillating_body(params: Mapping[str, float]) -> OscillatingBody:
 
 
 @dataclass(frozen=True, kw_only=True)
-class RotaryFlexibleLinkConfig(RotaryTrackingConfig):
+class RotaryFlexibleLinkConfig(rotary_lab.RotaryTrackingConfig):
     """Options of the link lab run (keyword-only; unknown names are errors).
 
     The square wave is workbook 000 sec. 3.4.1's (+-30 deg, 0.33 Hz) with seed 003 part
@@ -120,6 +119,12 @@ class RotaryFlexibleLinkConfig(RotaryTrackingConfig):
     rig_tuning: bool = True
     derivative_cutoff_rad_s: tuple[float, float] = DEFAULT_DERIVATIVE_CUTOFFS_RAD_S
     free_oscillation_s: float = 5.0
+
+    def estimation_options(self) -> dict[str, Any]:
+        """The estimator and the bandwidths of the velocity filters, as :func:`controller`
+        takes them."""
+        return {**super().estimation_options(),
+                "derivative_cutoff_rad_s": self.derivative_cutoff_rad_s}
 
     def tracking_setup(self) -> TrackingSetup:
         """The square-wave tracking experiment with the link's specs and deflection limit."""
@@ -250,23 +255,15 @@ def make_virtual_rig(seed: int, sample_time_s: float = 1e-3, *, true_parameters=
 draw_twin_parameters = TwinParameters.draw
 
 
-def runtime_controller(gain, setpoint, *, sample_time_s: float, max_voltage_V: float = 10.0,
-                       partial: bool = False, integral_gain: float = 0.0,
-                       config: RotaryFlexibleLinkConfig | None = None,
-                       model: LinearModel | None = None):
-    """The lab's controller for ``gain`` with the configuration's estimator (the Kalman
-    filter of ``model``, default the nominal model, or the filtered derivatives)."""
-    if integral_gain:
-        raise DesignError("the rotary flexible link's controller has no integral action")
-    config = config or RotaryFlexibleLinkConfig()
-    return controller(gain, setpoint, sample_time_s=sample_time_s,
-                      derivative_cutoff_rad_s=config.derivative_cutoff_rad_s, partial=partial,
-                      estimator=config.estimator, model=model, max_voltage_V=max_voltage_V)
+#: The lab contract's controller: :func:`controller` with the configuration's estimator (the
+#: Kalman filter of ``model``, default the nominal model, or the filtered derivatives).
+runtime_controller = rotary_lab.runtime_controller_of(controller, RotaryFlexibleLinkConfig,
+                                               "rotary flexible link")
 
 
 def summary_lines(results: Mapping[str, Any]) -> list[str]:
     """A few lines for the terminal after a run (and lab 003's vibration analysis)."""
-    lines = rotary_summary_lines(results, identified_from="")
+    lines = rotary_lab.summary_lines(results, identified_from="")
     if "modes" in results and "frequency_analysis" in results:
         from flexlab.labs.link_vibration_results import summary_lines as vibration_lines
 

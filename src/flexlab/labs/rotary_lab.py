@@ -5,19 +5,22 @@ rate-limited square wave while the flexible part's deflection ``alpha`` stays in
 software limit, checked against the same four kinds of specification.  This module holds
 that common ground once:
 
-* :func:`rotary_specs` -- the settling time, overshoot, deflection and voltage specs;
+* :func:`specs` -- the settling time, overshoot, deflection and voltage specs;
 * :class:`RotaryTrackingConfig` -- the square-wave, band, estimator and validation
   options both configurations have, and the tracking experiment they make;
-* :func:`rotary_summary_lines` -- the terminal lines after a run.
+* :func:`runtime_controller_of` -- the lab contract's runtime controller made of a
+  lab's own controller and its configuration;
+* :func:`summary_lines` -- the terminal lines after a run.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from flexlab.analysis.specs import Spec
+from flexlab.errors import DesignError
 from flexlab.labs.base import LabConfig
 from flexlab.report.text import stage_line
 from flexlab.rigs.loop import SafetyLimits
@@ -25,10 +28,10 @@ from flexlab.signals import workbook_square_wave
 from flexlab.tracking import TrackingSetup, angle
 from flexlab.units import RAD_PER_DEG
 
-__all__ = ["RotaryTrackingConfig", "rotary_specs", "rotary_summary_lines"]
+__all__ = ["RotaryTrackingConfig", "runtime_controller_of", "specs", "summary_lines"]
 
 
-def rotary_specs(*, overshoot_percent: float, body: str,
+def specs(*, overshoot_percent: float, body: str,
                  max_deflection_deg: float) -> tuple[Spec, ...]:
     """The specifications of a rotary lab's tracking stages.
 
@@ -48,7 +51,7 @@ def rotary_specs(*, overshoot_percent: float, body: str,
 
     Examples
     --------
-    >>> [s.limit for s in rotary_specs(overshoot_percent=5.0, body="arm",
+    >>> [s.limit for s in specs(overshoot_percent=5.0, body="arm",
     ...                                max_deflection_deg=12.5)]
     [0.5, 5.0, 12.5, 10.0]
     """
@@ -100,6 +103,11 @@ class RotaryTrackingConfig(LabConfig):
     validation_step_V: float = 1.0
     validation_pulse_V: float = 3.0
 
+    def estimation_options(self) -> dict[str, Any]:
+        """The keywords of the lab's ``controller`` this configuration sets: the estimator
+        (a lab adds the bandwidths of its velocity estimates)."""
+        return {"estimator": self.estimator}
+
     def square_wave_setup(self, specs: tuple[Spec, ...], deflection_limit_rad: float,
                           deflection_label: str) -> TrackingSetup:
         """The square-wave tracking experiment of the servo angle ``theta``.
@@ -107,7 +115,7 @@ class RotaryTrackingConfig(LabConfig):
         Parameters
         ----------
         specs : tuple of Spec
-            The lab's specifications (:func:`rotary_specs`).
+            The lab's specifications (:func:`specs`).
         deflection_limit_rad : float
             The software limit on ``alpha``: beyond it the output goes to 0 V.
         deflection_label : str
@@ -129,7 +137,47 @@ class RotaryTrackingConfig(LabConfig):
                              band_rule=self.band_rule)
 
 
-def rotary_summary_lines(results: Mapping[str, Any], *, identified_from: str,
+def runtime_controller_of(controller: Callable[..., Any],
+                              config_type: type[RotaryTrackingConfig],
+                              plant: str) -> Callable[..., Any]:
+    """A rotary lab's :attr:`~flexlab.labs.base.Lab.runtime_controller`.
+
+    Parameters
+    ----------
+    controller : callable
+        The lab's controller, ``(gain, setpoint, *, sample_time_s, partial, model,
+        max_voltage_V, **config.estimation_options())``.
+    config_type : type
+        The lab's configuration (its default when none is given).
+    plant : str
+        The plant's name, for the error an integral gain gets.
+
+    Returns
+    -------
+    callable
+        ``(gain, setpoint, *, sample_time_s, max_voltage_V=10, partial=False,
+        integral_gain=0, config=None, model=None) -> controller``: the lab's controller
+        with the configuration's estimator (the Kalman filter of ``model``, default the
+        nominal model, or velocity estimates); it has no integral action.
+    """
+
+    def runtime_controller(gain, setpoint, *, sample_time_s: float,
+                           max_voltage_V: float = 10.0, partial: bool = False,
+                           integral_gain: float = 0.0,
+                           config: RotaryTrackingConfig | None = None, model: Any = None):
+        if integral_gain:
+            raise DesignError(f"the {plant}'s controller has no integral action")
+        config = config or config_type()
+        return controller(gain, setpoint, sample_time_s=sample_time_s, partial=partial,
+                          model=model, max_voltage_V=max_voltage_V,
+                          **config.estimation_options())
+
+    runtime_controller.__doc__ = (f"The {plant}'s controller for ``gain`` with the "
+                                  "configuration's estimator (no integral action).")
+    return runtime_controller
+
+
+def summary_lines(results: Mapping[str, Any], *, identified_from: str,
                          gain_note: str = "") -> list[str]:
     """A few lines for the terminal after a rotary lab's run.
 
