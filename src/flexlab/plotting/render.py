@@ -171,11 +171,13 @@ def render_figure(fig: Figure, *, name: str, folder: str | os.PathLike | None = 
                           height_in=float(h), png_path=png_path, svg_path=svg_path)
 
 
-def _render_pickled(data: bytes, name: str, folder: str | None, dpi: int) -> RenderedFigure:
-    """Worker side of :class:`FigureRenderer`: unpickle a figure and render it."""
+def _render_pickled(data: bytes, name: str, folder: str | None, dpi: int,
+                    cache: PngCache | None = None) -> RenderedFigure:
+    """Worker side of :class:`FigureRenderer`: unpickle a figure and render it (a PNG found
+    in ``cache`` by the figure's SVG is kept, not drawn again)."""
     import pickle
 
-    return render_figure(pickle.loads(data), name=name, folder=folder, dpi=dpi)
+    return render_figure(pickle.loads(data), name=name, folder=folder, dpi=dpi, cache=cache)
 
 
 class PendingFigure:
@@ -261,7 +263,7 @@ class FigureRenderer:
                 data = None
             if data is not None:
                 pending = PendingFigure(name, pool.submit(_render_pickled, data, name,
-                                                          self.folder, self.dpi))
+                                                          self.folder, self.dpi, self.cache))
                 self._pending.append(pending)
                 return pending
         pending = PendingFigure(name, done=render_figure(fig, name=name, folder=self.folder,
