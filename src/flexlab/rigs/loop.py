@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import signal
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -167,7 +167,6 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
     stop_reason = None
     rig_fault = False  # the rig stopped the run for its own failure (timing, watchdog)
     status = "complete"
-    vmax = rig.max_voltage_V
     stream_error: list[str] = []
     sink_open = False
 
@@ -234,42 +233,9 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
                     sink.begin({"experiment": experiment, "sample_time_s": dt, "lab": rig.lab,
                                 "duration_s": duration_s, **(meta or {})})
                     sink_open = True
-                k = 0
-                try:
-                    for k in range(n):
-                        if stop:
-                            rig.write(0.0)
-                            raise interrupted(stop)
-                        readings = rig.read()
-                        problem = limits.violation(readings)
-                        if problem is not None:
-                            rig.write(0.0)
-                            stop_reason = (f"stopped at t = {k * dt:.3f} s: {problem}; "
-                                           "output set to 0 V")
-                            record(k, clock(k), {**readings, "voltage": 0.0})
-                            break
-                        demand, extra = controller.step(k, readings)
-                        if not math.isfinite(demand):
-                            rig.write(0.0)
-                            stop_reason = (f"stopped at t = {k * dt:.3f} s: the controller's "
-                                           f"output is not finite ({demand}); output set to 0 V")
-                            record(k, clock(k), {**readings, **extra, "voltage": 0.0})
-                            break
-                        applied = min(max(demand, -vmax), vmax)
-                        rig.write(applied)
-                        record(k, clock(k), {**readings, **extra, "voltage": applied})
-                        rig.wait()
-                except RigStop as exc:  # the rig has set 0 V itself (it may refuse writes)
-                    stop_reason = f"stopped at t = {k * dt:.3f} s: {exc}; output set to 0 V"
-                    rig_fault = exc.fault
-                    if exc.readings is not None and len(times) == k:  # the sample that tripped
-                        record(k, clock(k), {**exc.readings, "voltage": 0.0})
-                except ExperimentInterrupted:
-                    raise
-                except KeyboardInterrupt:  # raised by something else than our handler
-                    stop.set(getattr(sys.exc_info()[1], "signum", signal.SIGINT))
-                    rig.write(0.0)
-                    raise interrupted(stop) from None
+                stop_reason, rig_fault = _sample_loop(
+                    rig, controller, n=n, limits=limits, stop=stop, record=record,
+                    recorded=lambda: len(times), clock=clock, interrupted=interrupted)
                 if stop_reason is not None:
                     status = "stopped"
         except (ExperimentInterrupted, ExperimentFailed):
@@ -288,6 +254,55 @@ def run_experiment(rig: Rig, controller: Controller, *, duration_s: float,
         if stop:  # a signal while the rig was being closed
             raise interrupted(stop)
     return finish()
+
+
+def _sample_loop(rig: Rig, controller: Controller, *, n: int, limits: SafetyLimits,
+                 stop: StopRequest, record: Callable[[int, float, Mapping[str, float]], None],
+                 recorded: Callable[[], int], clock: Callable[[int], float],
+                 interrupted: Callable[[StopRequest], ExperimentInterrupted]
+                 ) -> tuple[str | None, bool]:
+    """The Python loop's ``n`` samples on an open, prepared ``rig``: read, check the
+    limits, step the controller, clip, write, wait.
+
+    Returns ``(stop_reason, rig_fault)``: why the run stopped early (``None`` when it ran
+    to the end; 0 V was written before), and whether the rig stopped it for its own
+    failure.  A stop request or a stray KeyboardInterrupt writes 0 V and raises
+    ``interrupted(stop)``.
+    """
+    dt, vmax = rig.sample_time_s, rig.max_voltage_V
+    k = 0
+    try:
+        for k in range(n):
+            if stop:
+                rig.write(0.0)
+                raise interrupted(stop)
+            readings = rig.read()
+            problem = limits.violation(readings)
+            if problem is not None:
+                rig.write(0.0)
+                record(k, clock(k), {**readings, "voltage": 0.0})
+                return f"stopped at t = {k * dt:.3f} s: {problem}; output set to 0 V", False
+            demand, extra = controller.step(k, readings)
+            if not math.isfinite(demand):
+                rig.write(0.0)
+                record(k, clock(k), {**readings, **extra, "voltage": 0.0})
+                return (f"stopped at t = {k * dt:.3f} s: the controller's output is not "
+                        f"finite ({demand}); output set to 0 V"), False
+            applied = min(max(demand, -vmax), vmax)
+            rig.write(applied)
+            record(k, clock(k), {**readings, **extra, "voltage": applied})
+            rig.wait()
+    except RigStop as exc:  # the rig has set 0 V itself (it may refuse writes)
+        if exc.readings is not None and recorded() == k:  # the sample that tripped
+            record(k, clock(k), {**exc.readings, "voltage": 0.0})
+        return f"stopped at t = {k * dt:.3f} s: {exc}; output set to 0 V", exc.fault
+    except ExperimentInterrupted:
+        raise
+    except KeyboardInterrupt:  # raised by something else than our handler
+        stop.set(getattr(sys.exc_info()[1], "signum", signal.SIGINT))
+        rig.write(0.0)
+        raise interrupted(stop) from None
+    return None, False
 
 
 def linear_form_of(controller: Any, n_samples: int):
