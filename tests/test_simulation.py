@@ -93,6 +93,21 @@ def test_the_joint_uses_the_engine_only_with_filtered_derivatives(estimator, pat
     _same(got, ref)
 
 
+def test_several_plants_on_the_loop_threads_give_the_serial_stages_in_order(monkeypatch):
+    """The loop path runs a batch's plants on two threads: the same stages, in order."""
+    plants = [("Ks -20 %", {"Ks": 0.8 * 1.3}), ("nominal", {}), ("Ks +20 %", {"Ks": 1.2 * 1.3})]
+    design = {"estimator": "high-gain-observer"}
+    monkeypatch.setattr(simulation, "LOOP_THREADS", 2)
+    threaded = simulation.simulate_batch("rotary-flexible-joint", design, plants=plants)
+    monkeypatch.setattr(simulation, "LOOP_THREADS", 1)
+    serial = simulation.simulate_batch("rotary-flexible-joint", design, plants=plants)
+    assert [s.name for s in threaded] == ["Ks -20 %", "nominal", "Ks +20 %"]
+    assert threaded[0].run.meta["simulation_path"] == COMPILED_LOOP
+    for a, b in zip(threaded, serial, strict=True):
+        _same(a, b)
+    assert threaded[0].metrics.settling_time_s != threaded[2].metrics.settling_time_s
+
+
 def test_the_cart_lqi_runs_the_labs_own_controller_in_the_loop():
     lab = load_lab("linear-flexible-joint")
     d = lab.default_design(lab.nominal_parameters())

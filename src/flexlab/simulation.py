@@ -30,6 +30,7 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -82,13 +83,15 @@ def python_loop_path(request: SimulationRequest) -> tuple[TrackingStage, ...]:
     """``run_tracking`` on a ``LinearModelRig`` of each plant (applies to any controller).
 
     The experiment loop runs it compiled when the controller has a linear form
-    (:func:`flexlab.rigs.loop.linear_form_of`), else sample by sample in Python.
+    (:func:`flexlab.rigs.loop.linear_form_of`), else sample by sample in Python.  Several
+    plants run on up to two threads (the compiled loop releases the GIL); each has its
+    own rig and controller, and the stages come back in the plants' order.
     """
     from flexlab.rigs.loop import linear_form_of
 
-    out = []
     n = int(round(request.setup.duration_s / request.sample_time_s))
-    for name, model in zip(request.names, request.models, strict=True):
+
+    def one(name: str, model: LinearModel) -> TrackingStage:
         rig = LinearModelRig(model, lab=request.lab_id, sample_time_s=request.sample_time_s,
                              max_voltage_V=request.max_voltage_V)
         controller = request.make_controller()
@@ -96,8 +99,20 @@ def python_loop_path(request: SimulationRequest) -> tuple[TrackingStage, ...]:
         stage = run_tracking(name, rig, controller, request.setup)
         stage.run.meta["simulation_path"] = ("experiment loop, compiled (linear controller "
                                              "form)" if compiled else "Python loop")
-        out.append(stage)
-    return tuple(out)
+        return stage
+
+    threads = min(LOOP_THREADS, len(request.models))
+    if threads < 2:
+        return tuple(one(name, model) for name, model in
+                     zip(request.names, request.models, strict=True))
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(threads) as pool:
+        return tuple(pool.map(one, request.names, request.models))
+
+
+#: Threads of :func:`python_loop_path` for several plants (at most the machine's cores).
+LOOP_THREADS = min(2, os.cpu_count() or 1)
 
 
 #: Engines kept between calls (building one discretizes every plant), most recent last.
