@@ -181,8 +181,11 @@ def _conclusions(ctx: ReportContext) -> None:
                 "and partial-state feedback.")
     d, _ = dw.study(ctx)
     if d is not None:
-        rep.paragraph(f"The rig ran {d['implemented']['label']} "
-                      f"({d['implemented']['author']}).")
+        v = d["implemented"].get("values") or {}
+        poles = (f": ζ = {v['zeta']:g}, ωn = {v['wn']:g} rad/s, extra poles {v['p3']:g} and "
+                 f"{v['p4']:g} rad/s" if {"zeta", "wn", "p3", "p4"} <= set(v) else "")
+        rep.paragraph(f"The rig ran {d['implemented']['label']}{poles}; the design came from "
+                      f"{d['implemented']['author']}.")
 
 
 def notes_text(results) -> str:
