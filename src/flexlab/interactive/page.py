@@ -235,6 +235,10 @@ class StudioPage(pn.viewable.Viewer):
         pf.scatter("re", "im", source=self.poles_source, marker="x", size=11, line_width=2,
                    color=COLORS["sim"])
         pf.add_layout(Span(location=0, dimension="height", line_color="#999"))
+        # the imaginary axis stays in view (the poles' distance to it is the point), and the
+        # outermost markers are not cut at the frame
+        pf.scatter([0.0], [0.0], alpha=0.0)
+        pf.x_range.range_padding = pf.y_range.range_padding = 0.12
         self.poles_plot = pf
 
     def _sidebar(self):
