@@ -60,8 +60,16 @@ COLORS = {"sim": "#1f77b4", "band": "#1f77b4", "rig": "#d62728", "setpoint": "#4
           "spec": "#e08a00"}
 
 
+#: Button options Panel renamed (the old names warn, and go in Panel 2.0).
+_RENAMED = {"button_type": "color", "button_style": "variant"}
+
+
 def _widget(cls, text: str, **options):
-    """A widget titled ``text`` (``label`` where Panel has it, ``name`` before)."""
+    """A widget titled ``text`` (``label`` where Panel has it, ``name`` before), its
+    button options under the names this Panel knows."""
+    for old, new in _RENAMED.items():
+        if old in options and new in cls.param:
+            options[new] = options.pop(old)
     return cls(**({"label": text} if "label" in cls.param else {"name": text}), **options)
 
 
