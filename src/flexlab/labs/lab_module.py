@@ -1,8 +1,6 @@
-"""What every lab module does the same way: its :class:`~flexlab.labs.base.Lab` made from
-the hooks it defines, and the first steps of its procedure.
+"""What every lab module does the same way: the first steps of its procedure and the
+factory of its twin.
 
-* :func:`lab_of_module` -- a lab module's ``LAB`` from the functions it names after the
-  contract's fields;
 * :func:`start_run` -- the options checked, the rig made, the nominal parameters with the
   user's overrides (:class:`RunStart`);
 * :func:`virtual_rig_factory` -- the ``make_virtual_rig`` of a twin class.
@@ -10,8 +8,7 @@ the hooks it defines, and the first steps of its procedure.
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 from flexlab.bench.session import LabBench
@@ -19,33 +16,7 @@ from flexlab.labs.base import Lab, LabConfig
 from flexlab.params.core import ParameterSet
 from flexlab.rigs.base import Rig
 
-__all__ = ["RunStart", "lab_of_module", "start_run", "virtual_rig_factory"]
-
-
-def lab_of_module(identity: Mapping[str, str], hooks: Mapping[str, Any],
-                  **fields: Any) -> Lab:
-    """The :class:`Lab` of a lab module whose hooks are named after the contract's fields.
-
-    Parameters
-    ----------
-    identity : mapping
-        ``id``, ``title``, ``plant`` and ``workbook``
-        (:func:`flexlab.labs.registry.info_of`).
-    hooks : mapping
-        The lab module's namespace (its ``globals()``): every :class:`Lab` field not in
-        ``fields`` is taken from the name it has there (``linear_model``,
-        ``check_config``, ``design_space`` ...), when the module defines it.
-    **fields
-        The fields the module does not define under their own names (``config_type``,
-        ``design_method``, ``procedure``, ``reference_states``, the hooks it imports ...).
-
-    Returns
-    -------
-    Lab
-    """
-    named = {f.name: hooks[f.name] for f in dataclasses.fields(Lab)
-             if f.name not in fields and f.name not in identity and f.name in hooks}
-    return Lab(**identity, **named, **fields)
+__all__ = ["RunStart", "start_run", "virtual_rig_factory"]
 
 
 class RunStart(NamedTuple):

@@ -37,10 +37,10 @@ from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.errors import DesignError
 from flexlab.identify.free_oscillation import identify_free_oscillation, identify_two_peaks
 from flexlab.labs import base
-from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.cart_design_space import design_space as cart_design_space
 from flexlab.labs.design_space import DesignSpace
-from flexlab.labs.lab_module import lab_of_module, start_run, virtual_rig_factory
+from flexlab.labs.lab_module import start_run, virtual_rig_factory
 from flexlab.labs.linear_flexible_joint_tuning import tuning_problem
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
@@ -555,8 +555,13 @@ def rehydrate(results, runs) -> LabResult:
     return rehydrate_cart(LAB, results, runs)
 
 
-LAB = lab_of_module(
-    info_of(__name__), globals(), config_type=LinearFlexibleJointConfig,
+LAB = Lab(
+    **info_of(__name__), nominal_parameters=nominal_parameters, linear_model=linear_model,
+    oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
+    real_rig_factory=real_rig_factory, check_config=check_config, summary_lines=summary_lines,
+    default_design=default_design, runtime_controller=runtime_controller,
+    draw_twin_parameters=draw_twin_parameters, design_space=design_space, rehydrate=rehydrate,
+    simulate_design=simulate_design, config_type=LinearFlexibleJointConfig,
     design_method="LQR and LQI", procedure=run_lab, build_report=_build_report,
     reference_states=REFERENCE_STATES, tuning_problem=tuning_problem,
     workbook_settings=cart_settings,

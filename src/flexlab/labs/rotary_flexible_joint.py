@@ -31,10 +31,10 @@ from flexlab.design.place import desired_poles, place
 from flexlab.errors import DesignError
 from flexlab.identify.sweep import identify_sweep
 from flexlab.labs import rotary_lab
-from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.design_space import DesignSpace
 from flexlab.labs.joint_design_space import design_space as joint_design_space
-from flexlab.labs.lab_module import lab_of_module, start_run, virtual_rig_factory
+from flexlab.labs.lab_module import start_run, virtual_rig_factory
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
 from flexlab.labs.rehydrate import joint as rehydrate_joint
@@ -451,8 +451,12 @@ def rehydrate(results, runs) -> LabResult:
     return rehydrate_joint(LAB, results, runs)
 
 
-LAB = lab_of_module(info_of(__name__), globals(), config_type=RotaryFlexibleJointConfig,
-                    design_method="pole placement", procedure=run_lab,
-                    build_report=_build_report, reference_states=("theta",),
-                    frequency_analysis=True, tuning_problem=tuning_problem,
-                    workbook_settings=joint_settings)
+LAB = Lab(
+    **info_of(__name__), nominal_parameters=nominal_parameters, linear_model=linear_model,
+    oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
+    real_rig_factory=real_rig_factory, check_config=check_config, summary_lines=summary_lines,
+    default_design=default_design, runtime_controller=runtime_controller,
+    draw_twin_parameters=draw_twin_parameters, design_space=design_space, rehydrate=rehydrate,
+    config_type=RotaryFlexibleJointConfig, design_method="pole placement", procedure=run_lab,
+    build_report=_build_report, reference_states=("theta",), frequency_analysis=True,
+    tuning_problem=tuning_problem, workbook_settings=joint_settings)

@@ -28,9 +28,9 @@ from flexlab.control.state_feedback import OpenLoop, StateFeedback
 from flexlab.design.lqr import diagonal_weights, lqr
 from flexlab.identify.free_oscillation import identify_free_oscillation
 from flexlab.labs import rotary_lab
-from flexlab.labs.base import LabResult, OscillatingBody, quanser_rig_factory
+from flexlab.labs.base import Lab, LabResult, OscillatingBody, quanser_rig_factory
 from flexlab.labs.design_space import DesignSpace
-from flexlab.labs.lab_module import lab_of_module, start_run
+from flexlab.labs.lab_module import start_run
 from flexlab.labs.link_design_space import design_space as link_design_space
 from flexlab.labs.parts import DesignPart, IdentificationPart, LabDesign, ModelPart
 from flexlab.labs.registry import info_of
@@ -510,7 +510,13 @@ def rehydrate(results, runs) -> LabResult:
     return rehydrate_link(LAB, results, runs)
 
 
-LAB = lab_of_module(info_of(__name__), globals(), config_type=RotaryFlexibleLinkConfig,
-                    design_method="LQR", procedure=run_lab, build_report=_build_report,
-                    reference_states=("theta",), beam_parameters=lambda: FLEXGAGE_BEAM,
-                    frequency_analysis=True, workbook_settings=link_settings)
+LAB = Lab(
+    **info_of(__name__), nominal_parameters=nominal_parameters, linear_model=linear_model,
+    oscillating_body=oscillating_body, make_virtual_rig=make_virtual_rig,
+    real_rig_factory=real_rig_factory, check_config=check_config, summary_lines=summary_lines,
+    default_design=default_design, runtime_controller=runtime_controller,
+    draw_twin_parameters=draw_twin_parameters, design_space=design_space, rehydrate=rehydrate,
+    tuning_problem=tuning_problem, config_type=RotaryFlexibleLinkConfig, design_method="LQR",
+    procedure=run_lab, build_report=_build_report, reference_states=("theta",),
+    beam_parameters=lambda: FLEXGAGE_BEAM, frequency_analysis=True,
+    workbook_settings=link_settings)
